@@ -1,0 +1,73 @@
+"""Sign conventions and the stress measures of the paper — the only place signs change.
+
+See ``docs/conventions.md``. Stresses are stored tension-positive (YADE's sign);
+this module turns them into the compression-positive measures people plot:
+
+* ``p = −tr σ / 3`` (positive in compression);
+* the paper's ``q ≡ (σ_xx − σ_zz)/2`` with tension-positive σ — half the
+  soil-mechanics deviator, positive in triaxial compression along z (the default q);
+* the soil-mechanics ``q_sm = σ'_1 − σ'_3 = 2 q`` for axisymmetric states.
+
+Axis index 2 (z) is gravity, the loading axis and the paper's symmetry axis h.
+For a lateral stress that is not exactly axisymmetric, σ_xx is replaced by the
+lateral mean (σ_xx + σ_yy)/2, which is what the paper's axisymmetric theory means.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+Z = 2  #: index of the symmetry / gravity / loading axis
+
+
+def compression_positive(sigma_t):
+    """Tension-positive stress (as stored) → compression-positive stress [same unit]."""
+    return -np.asarray(sigma_t, dtype=float)
+
+
+def mean_pressure(sigma_t):
+    """p = −tr σ / 3 [Pa] of tension-positive stress(es), shape (..., 3, 3) or (..., 3)."""
+    return -_diag(sigma_t).sum(axis=-1) / 3.0
+
+
+def _diag(sigma_t):
+    s = np.asarray(sigma_t, dtype=float)
+    if s.shape[-2:] == (3, 3):
+        return np.diagonal(s, axis1=-2, axis2=-1)
+    if s.shape[-1:] == (3,):
+        return s
+    raise ValueError(f"stress must have shape (..., 3, 3) or (..., 3), got {s.shape}")
+
+
+def deviator_q(sigma_t):
+    """The paper's q = (σ_xx − σ_zz)/2 [Pa], tension-positive σ, lateral mean for σ_xx.
+
+    Positive in triaxial compression along z. Half the soil-mechanics deviator.
+    """
+    d = _diag(sigma_t)
+    lateral = 0.5 * (d[..., 0] + d[..., 1])
+    return 0.5 * (lateral - d[..., Z])
+
+
+def deviator_q_soil(sigma_t):
+    """Soil-mechanics deviator q_sm = σ'_zz − σ'_xx = 2 × :func:`deviator_q` [Pa]."""
+    return 2.0 * deviator_q(sigma_t)
+
+
+def stress_ratio(sigma_t):
+    """q/p with the paper's q (dimensionless)."""
+    return deviator_q(sigma_t) / mean_pressure(sigma_t)
+
+
+def deviatoric_strain(strain_t):
+    """Deviatoric strain ε_q = −(2/3)(ε_zz − (ε_xx + ε_yy)/2) from tension-positive principal strains.
+
+    Positive when z shortens relative to the lateral axes (triaxial compression);
+    it is the work-conjugate of the soil-mechanics q (Figs. 5–7 abscissa).
+    """
+    e = _diag(strain_t)
+    return -(2.0 / 3.0) * (e[..., Z] - 0.5 * (e[..., 0] + e[..., 1]))
+
+
+def volumetric_strain(strain_t):
+    """Volumetric strain ε_v = −tr ε (positive in compaction)."""
+    return -_diag(strain_t).sum(axis=-1)
