@@ -1,0 +1,83 @@
+# Virtual laboratory for yield loci of sphere packings — see README.md and `make help`.
+# Every stage's product is a file; make rebuilds only what is missing or stale.
+# Products are written as <name>.part and renamed when whole.
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+.DELETE_ON_ERROR:
+
+# Debian's interpreter: the one YADE is built for (see README "Interpreter policy").
+PY := /usr/bin/python3
+export PYTHONPATH := $(CURDIR)
+export OMP_WAIT_POLICY := PASSIVE
+export OMP_NUM_THREADS ?= 1
+export MPLBACKEND := Agg
+
+## Variables (make VAR=value):
+##   P        confining (mean) pressure of the triaxial test [kPa]        (default 800)
+##   N        number of spheres in the packing                            (default 2000)
+##   PACKING  aniso (Powell deposition) | iso (Jodrey-Tory) | path/to/packing.h5   (default aniso)
+##   SEED     random seed of the packing generator                        (default 1)
+##   MODEL    contact model: hertz (Hertz-Mindlin) | linear (spring-dashpot)   (default hertz)
+##   I        target inertial number of the shear stage                   (default 1e-3)
+##   VTK      strains at which to write VTK snapshots, e.g. VTK="0 0.01 0.05" (default none)
+##   TABLE    yade-batch table for `make batch`        (default yade_scripts/tables/fig8.table)
+P       ?= 800
+N       ?= 2000
+PACKING ?= aniso
+SEED    ?= 1
+MODEL   ?= hertz
+I       ?= 1e-3
+VTK     ?=
+TABLE   ?= yade_scripts/tables/fig8.table
+
+# Run directories. A user's packing file gets its own directory named after the file.
+ifeq ($(suffix $(PACKING)),.h5)
+PACKING_FILE := $(PACKING)
+RUN          := runs/user-$(basename $(notdir $(PACKING)))
+else
+PACKING_FILE := runs/packings/$(PACKING)-N$(N)-s$(SEED).h5
+RUN          := runs/$(PACKING)-N$(N)-s$(SEED)
+endif
+MODEL_DIR := $(RUN)/$(MODEL)
+
+SETUP := .stamps/setup
+
+.PHONY: help setup test test-fast
+help: ## list the targets and variables
+	@echo "Targets:"
+	@grep -hE '^[a-zA-Z0-9_.%-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/  \1\t\2/' | expand -t 22
+	@echo
+	@grep -hE '^##' $(MAKEFILE_LIST) | sed -E 's/^## ?//'
+
+$(SETUP): tools/setup.sh
+	@mkdir -p $(@D)
+	bash tools/setup.sh
+	@touch $@
+
+setup: $(SETUP) ## install what is missing (apt: yade, python3-h5py, ...); idempotent
+
+test: $(SETUP) ## run the whole test suite (YADE tests included)
+	$(PY) -m pytest -q tests
+
+test-fast: $(SETUP) ## run the tests not marked yade or slow
+	$(PY) -m pytest -q -m "not yade and not slow" tests
+
+# --- emt (issue 3) ---
+# --- end emt ---
+
+# --- packings (issue 4) ---
+# --- end packings ---
+
+# --- triaxial (issue 5) ---
+# --- end triaxial ---
+
+# --- loci and figures (issue 6) ---
+# --- end loci ---
+
+# --- study (issue 7) ---
+# --- end study ---
+
+.PHONY: clean-runs
+clean-runs: ## delete every run product under runs/ (asks no question)
+	rm -rf runs
