@@ -85,7 +85,8 @@ class RunWriter:
             self.f = h5py.File(self.part, "a")
             self._check(self.f)
             return
-        self.f = h5py.File(self.part, "w", libver="latest")
+        # default libver: "latest" marks open files inconsistent, so a crashed .part would need h5clear
+        self.f = h5py.File(self.part, "w")
         h = self.f.create_group(schema.H5MD)
         h.attrs["version"] = np.array(schema.H5MD_VERSION)
         h.attrs["creator"] = creator

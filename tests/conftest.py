@@ -1,0 +1,37 @@
+"""Shared test configuration.
+
+YADE tests are marked ``yade``; they run in CI (``make test`` installs YADE first).
+Where YADE cannot be imported they are skipped with the reason, except under CI
+(``CI`` set), where a missing YADE is an error: CI must not pass by skipping.
+"""
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+
+def _yade_available():
+    try:
+        from yade_scripts.yadeenv import import_yade
+        import_yade()
+        return True, ""
+    except Exception as e:  # noqa: BLE001 - report any import failure
+        return False, str(e)
+
+
+def pytest_collection_modifyitems(config, items):
+    if not any("yade" in item.keywords for item in items):
+        return
+    ok, why = _yade_available()
+    if ok:
+        return
+    if os.environ.get("CI"):
+        raise pytest.UsageError(f"CI: YADE tests selected but YADE is unavailable: {why}")
+    skip = pytest.mark.skip(reason=f"YADE unavailable: {why}")
+    for item in items:
+        if "yade" in item.keywords:
+            item.add_marker(skip)
