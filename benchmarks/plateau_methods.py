@@ -33,6 +33,7 @@ SCENARIOS = {
     "rise AR(1) φ=0.9 σ=3%": dict(kind="rise", phi=0.9, noise=0.03),
     "rise white σ=3%": dict(kind="rise", phi=0.0, noise=0.03),
     "rise AR(1) φ=0.9 σ=1%": dict(kind="rise", phi=0.9, noise=0.01),
+    "rise noise-free": dict(kind="rise", phi=0.0, noise=0.0),
     "overshoot 25% φ=0.9 σ=3%": dict(kind="overshoot", phi=0.9, noise=0.03),
     "short (ends at ½ onset)": dict(kind="short", phi=0.9, noise=0.03),
 }

@@ -396,6 +396,19 @@ def detect_plateau(x, y, p=None, q=None, method=DEFAULT_METHOD, tol=0.02, k_sigm
     extra["mser_index"] = int(d_mser)
     extra["mser_at_limit"] = bool(at_limit)
 
+    if at_limit:
+        # MSER also runs to its limit on a (near) noise-free record, whose variance keeps
+        # falling as the rise is truncated away. If the smoothed second half is flat to
+        # within tol of the rise, it is a plateau below the noise: take the tol-band
+        # settling point instead of giving up.
+        ys = smooth(y, w)
+        tail = ys[d_mser:]
+        rise0 = abs(tail.mean() - np.median(y[: max(3, w // 2)]))
+        if rise0 > 0 and np.ptp(tail) <= tol * rise0:
+            outside = np.abs(ys - tail.mean()) > tol * rise0
+            d_mser = int(np.nonzero(outside)[0][-1]) + 1 if outside.any() else 0
+            at_limit = False
+            extra["mser_fallback"] = "noise-free: tol-band settling point"
     if method == "mser":
         onset = d_mser
     elif method == "pwlin":
