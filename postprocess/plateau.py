@@ -495,7 +495,7 @@ def _remap(res, idx_map):
 # ------------------------------------------------------------------------------------------
 # alternative yield points
 # ------------------------------------------------------------------------------------------
-def peak_yield(x, q, p=None, window=None, min_drop=0.0):
+def peak_yield(x, q, p=None, window=None, min_drop=0.02):
     """Yield at the peak of the (smoothed) paper's q.
 
     Parameters
@@ -510,8 +510,8 @@ def peak_yield(x, q, p=None, window=None, min_drop=0.0):
         Savitzky–Golay window [records] (smoothing keeps the noise maximum from biasing
         the peak upwards).
     min_drop : float
-        The record must fall by at least this fraction of the peak after it (0: only
-        require that the peak is not the last smoothed point).
+        The smoothed record must end at least this fraction below the peak: a
+        maximum of the noise on a plateau is not a peak (default 2 %).
 
     Raises
     ------
@@ -532,8 +532,9 @@ def peak_yield(x, q, p=None, window=None, min_drop=0.0):
         res.p, res.p_stderr = _window_mean(np.asarray(p, float), i, half)
     drop = (qs[i] - qs[-1]) / abs(qs[i]) if qs[i] != 0 else 0.0
     if i >= n - half or drop < min_drop:
-        raise PlateauNotReached(f"q still increasing at the end of the record (peak at the last "
-                                f"{n - i} records, drop {drop:.1%})", res)
+        raise PlateauNotReached(f"q still increasing or flat at the end of the record (maximum "
+                                f"{n - i} records before the end, drop after it {drop:.1%} "
+                                f"< {min_drop:.0%})", res)
     return res
 
 

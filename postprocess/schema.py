@@ -139,3 +139,99 @@ def series_path(group: str, name: str) -> str:
     series_spec(group, name)
     return {"observables": f"{OBS}/{name}", "particles": f"{SPHERES}/{name}",
             "box": f"{BOX}/{name}"}[group]
+
+
+# ==========================================================================================
+# LOCI table (issue 6) — the yield-locus tables written by ``make loci`` (postprocess.loci)
+# ==========================================================================================
+# A loci file is *not* a product (no /h5md, no time series): it is a set of column
+# tables derived from the triaxial products. HDF5 layout (one 1-d dataset per column,
+# all columns of a table of equal length, ``unit`` attribute on every column)::
+#
+#     /                 attrs: loci_version, kind="loci", criterion, git_commit, date,
+#                              command, sources (JSON list of product paths)
+#     /loci/runs/<col>      one row per triaxial product        (LOCI_RUNS)
+#     /loci/points/<col>    one row per sweep point, seeds averaged   (LOCI_POINTS)
+#     /loci/fits/<col>      Mohr–Coulomb fits per packing/model/N/I   (LOCI_FITS)
+#
+# The CSV companions ``<stem>_runs.csv``, ``<stem>_points.csv``, ``<stem>_fits.csv`` have
+# the same columns in the same order, SI units (unit in the column name), one header
+# line. q is the paper's q = (σ_xx − σ_zz)/2 (tension-positive σ); p = −tr σ/3.
+
+LOCI_VERSION = 1
+LOCI = "/loci"
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column of a loci table: name (unit in the name for dimensional ones), unit, type."""
+
+    name: str
+    unit: str
+    dtype: str  # "f" float, "i" int, "s" string
+    description: str
+
+
+_SWEEP = (
+    Column("packing", "1", "s", "packing: aniso | iso | path of a user packing"),
+    Column("P_Pa", "Pa", "f", "confining pressure of the triaxial test"),
+    Column("model", "1", "s", "contact model: hertz | linear"),
+    Column("N", "1", "i", "number of spheres"),
+    Column("inertial_number", "1", "f", "target inertial number of the shear stage"),
+)
+
+LOCI_RUNS = _SWEEP + (
+    Column("seed", "1", "i", "packing seed"),
+    Column("path", "1", "s", "triaxial product the row comes from"),
+    Column("status", "1", "s", "ok | not_reached (partial estimate) | error"),
+    Column("criterion", "1", "s", "yield criterion, e.g. plateau:mser"),
+    Column("reason", "1", "s", "why not ok (empty if ok)"),
+    Column("eps_q_yield", "1", "f", "deviatoric strain at the q_T plateau onset"),
+    Column("p_Pa", "Pa", "f", "mean pressure at the onset (window mean)"),
+    Column("p_err_Pa", "Pa", "f", "standard error of p_Pa (autocorrelation-aware)"),
+    Column("q_Pa", "Pa", "f", "paper's q at the onset (window mean)"),
+    Column("q_err_Pa", "Pa", "f", "standard error of q_Pa"),
+    Column("qT_plateau_Pa", "Pa", "f", "plateau value of q_T"),
+    Column("qT_plateau_err_Pa", "Pa", "f", "standard error of qT_plateau_Pa"),
+    Column("g", "1", "f", "statistical inefficiency of q_T on the plateau"),
+    Column("eps_q_peak", "1", "f", "deviatoric strain at the peak of q (NaN if none)"),
+    Column("p_peak_Pa", "Pa", "f", "p at the peak of q"),
+    Column("q_peak_Pa", "Pa", "f", "peak of the (smoothed) paper's q"),
+    Column("sliding_threshold", "1", "f", "fraction of sliding contacts used for the sliding yield"),
+    Column("eps_q_sliding", "1", "f", "deviatoric strain where sliding_fraction reaches the threshold"),
+    Column("p_sliding_Pa", "Pa", "f", "p there"),
+    Column("q_sliding_Pa", "Pa", "f", "paper's q there"),
+)
+
+LOCI_POINTS = _SWEEP + (
+    Column("n_seeds", "1", "i", "number of runs (seeds) with status ok averaged"),
+    Column("seeds", "1", "s", "the seeds, ';'-separated"),
+    Column("p_Pa", "Pa", "f", "mean over seeds of p at yield"),
+    Column("p_err_Pa", "Pa", "f", "error bar: SD/sqrt(n) over seeds, or the single run's SE"),
+    Column("q_Pa", "Pa", "f", "mean over seeds of the paper's q at yield"),
+    Column("q_err_Pa", "Pa", "f", "error bar of q_Pa (as p_err_Pa)"),
+    Column("q_over_p", "1", "f", "q_Pa / p_Pa"),
+    Column("q_over_p_err", "1", "f", "error of q_over_p (propagated)"),
+    Column("eps_q_yield", "1", "f", "mean deviatoric strain at yield"),
+    Column("eps_q_yield_err", "1", "f", "its SD/sqrt(n) (0 for one seed)"),
+    Column("resid_origin_Pa", "Pa", "f", "q_Pa − M p_Pa of the fit through the origin"),
+    Column("resid_intercept_Pa", "Pa", "f", "q_Pa − (M p_Pa + c) of the fit with intercept"),
+)
+
+LOCI_FITS = (
+    Column("packing", "1", "s", "packing"),
+    Column("model", "1", "s", "contact model"),
+    Column("N", "1", "i", "number of spheres"),
+    Column("inertial_number", "1", "f", "inertial number"),
+    Column("fit", "1", "s", "origin (q = M p) | intercept (q = M p + c)"),
+    Column("n_points", "1", "i", "sweep points fitted"),
+    Column("M", "1", "f", "slope dq/dp (paper's q)"),
+    Column("M_err", "1", "f", "standard error of M"),
+    Column("c_Pa", "Pa", "f", "intercept (0 for the origin fit)"),
+    Column("c_err_Pa", "Pa", "f", "standard error of c_Pa (0 for the origin fit)"),
+    Column("phi_deg", "1", "f", "Mohr–Coulomb friction angle, sin φ = 3M/(3 + M) for the paper's q"),
+    Column("rms_resid_Pa", "Pa", "f", "root-mean-square residual"),
+    Column("chi2_red", "1", "f", "reduced χ² with the q error bars (NaN if unweighted)"),
+)
+
+LOCI_TABLES = {"runs": LOCI_RUNS, "points": LOCI_POINTS, "fits": LOCI_FITS}

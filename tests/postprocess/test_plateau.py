@@ -116,7 +116,7 @@ def test_peak_yield():
     assert r.strain == pytest.approx(0.05, abs=1e-3)
     assert r.q == pytest.approx(1e5, rel=1e-3)
     assert r.p == pytest.approx(1e6 + 1e5 / 3, rel=1e-3)
-    with pytest.raises(P.PlateauNotReached, match="still increasing") as ei:
+    with pytest.raises(P.PlateauNotReached, match="still increasing or flat") as ei:
         P.peak_yield(x, 1e5 * x)
     assert ei.value.partial.index >= 390
 

@@ -1,0 +1,446 @@
+"""Yield-locus tables from the triaxial products: ``make loci``.
+
+For each triaxial product (``runs/**/triax_P*.h5``) the yield point is where q_T
+becomes constant (:func:`postprocess.plateau.detect_plateau`), with (p, q) there; the
+peak of q and the strain at which a stated fraction of contacts slides are recorded
+as alternative yield points. Runs at the same sweep point (packing, P, model, N, I)
+but different seeds are averaged into one locus point with error bars. Per packing
+(and model, N, I) two Mohr–Coulomb-like lines are fitted to the points:
+``q = M p`` (through the origin) and ``q = M p + c``, weighted by the q error bars.
+With the paper's q = (σ_1 − σ_3)/2 in triaxial compression, Mohr–Coulomb
+``(σ_1 − σ_3)/2 = ((σ_1 + σ_3)/2) sin φ`` reads ``q = M p`` with
+``M = 3 sin φ / (3 − sin φ)``, i.e. ``sin φ = 3M / (3 + M)``.
+
+The table layout (columns, units) is :data:`postprocess.schema.LOCI_TABLES`; SI inside
+the files, kPa only in the printed table.
+
+Usage::
+
+    python -m postprocess.loci [--runs runs] [--out results/loci] [--method mser] [--sliding 0.1]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as _dt
+import json
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+from . import schema
+from .plateau import DEFAULT_METHOD, METHODS, PlateauNotReached, detect_plateau, peak_yield, sliding_yield
+from .runs import GROUP_KEYS, RUNS_DIR, TRIAXIAL_GLOB, find_triaxial, load_triaxial
+
+DEFAULT_OUT = os.path.join("results", "loci")
+DEFAULT_SLIDING = 0.1
+_FIT_KEYS = ("packing", "model", "N", "inertial_number")
+
+
+# ------------------------------------------------------------------------------------------
+# one run
+# ------------------------------------------------------------------------------------------
+def _blank(columns):
+    return {c.name: (np.nan if c.dtype == "f" else (-1 if c.dtype == "i" else "")) for c in columns}
+
+
+def _sweep_values(prm):
+    packing = prm.get("packing", "")
+    return {"packing": str(packing), "P_Pa": float(prm.get("P", np.nan)),
+            "model": str(prm.get("model", "")), "N": int(prm.get("N", -1)),
+            "inertial_number": float(prm.get("inertial_number", np.nan))}
+
+
+def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
+    """The LOCI_RUNS row of one run (:class:`postprocess.runs.TriaxialCurves`).
+
+    A run whose q_T never becomes constant gets ``status = "not_reached"`` with the
+    partial estimate (onset guess, p and q there) and the reason.
+    """
+    row = _blank(schema.LOCI_RUNS)
+    prm = curves.parameters
+    row.update(_sweep_values(prm))
+    row["seed"] = int(prm.get("seed", -1))
+    row["path"] = curves.path
+    row["criterion"] = f"plateau:{method}"
+    row["sliding_threshold"] = float(sliding_threshold)
+    if curves.q_T is None:
+        row.update(status="error", reason="no stress_tangential: q_T unavailable")
+    else:
+        try:
+            r = detect_plateau(curves.eps_q, curves.q_T, p=curves.p, q=curves.q, method=method)
+            row["status"] = "ok"
+        except PlateauNotReached as e:
+            r = e.partial
+            row.update(status="not_reached", reason=e.reason)
+        if r is not None:
+            row.update(eps_q_yield=r.strain, p_Pa=r.p, p_err_Pa=r.p_stderr, q_Pa=r.q,
+                       q_err_Pa=r.q_stderr, qT_plateau_Pa=r.value, qT_plateau_err_Pa=r.stderr, g=r.g)
+    try:
+        pk = peak_yield(curves.eps_q, curves.q, p=curves.p)
+        row.update(eps_q_peak=pk.strain, p_peak_Pa=pk.p, q_peak_Pa=pk.q)
+    except PlateauNotReached:
+        pass  # no peak within the record: the NaNs say so
+    if curves.sliding_fraction is not None:
+        try:
+            sl = sliding_yield(curves.eps_q, curves.sliding_fraction, sliding_threshold,
+                               p=curves.p, q=curves.q)
+            row.update(eps_q_sliding=sl.strain, p_sliding_Pa=sl.p, q_sliding_Pa=sl.q)
+        except PlateauNotReached:
+            pass
+    return row
+
+
+# ------------------------------------------------------------------------------------------
+# seeds → points, points → fits
+# ------------------------------------------------------------------------------------------
+def aggregate(rows):
+    """Average the ``ok`` runs of each sweep point over seeds (LOCI_POINTS rows, no residuals).
+
+    The error bar is SD/sqrt(n) over seeds for n ≥ 2 (it contains the within-run noise
+    and the packing-to-packing scatter), and the run's own standard error for n = 1.
+    """
+    groups = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        key = tuple(r[k] for k in ("packing", "P_Pa", "model", "N", "inertial_number"))
+        groups.setdefault(key, []).append(r)
+    points = []
+    for key in sorted(groups, key=lambda k: (k[0], k[2], k[3], k[4], k[1])):
+        g = groups[key]
+        pt = _blank(schema.LOCI_POINTS)
+        pt.update(dict(zip(("packing", "P_Pa", "model", "N", "inertial_number"), key)))
+        n = len(g)
+        pt["n_seeds"] = n
+        pt["seeds"] = ";".join(str(r["seed"]) for r in sorted(g, key=lambda r: r["seed"]))
+        for col in ("p_Pa", "q_Pa", "eps_q_yield"):
+            v = np.array([r[col] for r in g], float)
+            pt[col] = float(v.mean())
+            if n >= 2:
+                err = float(v.std(ddof=1) / np.sqrt(n))
+            elif col == "eps_q_yield":
+                err = 0.0
+            else:
+                err = float(g[0][col.replace("_Pa", "_err_Pa")])
+            pt[col.replace("_Pa", "_err_Pa") if col != "eps_q_yield" else "eps_q_yield_err"] = err
+        pt["q_over_p"] = pt["q_Pa"] / pt["p_Pa"]
+        pt["q_over_p_err"] = abs(pt["q_over_p"]) * float(np.hypot(pt["q_err_Pa"] / pt["q_Pa"],
+                                                                   pt["p_err_Pa"] / pt["p_Pa"]))
+        points.append(pt)
+    return points
+
+
+def fit_line(p, q, q_err=None, intercept=False):
+    """Weighted least-squares ``q = M p`` or ``q = M p + c`` [Pa].
+
+    Parameters
+    ----------
+    p, q : array_like
+        Locus points [Pa].
+    q_err : array_like, optional
+        Error bars of q [Pa]; used as weights 1/q_err² if all are finite and > 0.
+    intercept : bool
+        Fit the intercept c too.
+
+    Returns
+    -------
+    dict
+        ``M, M_err, c_Pa, c_err_Pa, phi_deg, rms_resid_Pa, chi2_red, n_points, residuals``
+        (residuals q − fit [Pa], in the input order). Parameter errors are scaled by
+        sqrt(χ²_red) when χ²_red > 1 (scatter beyond the error bars), and are the
+        unweighted least-squares errors without error bars.
+    """
+    p = np.asarray(p, float)
+    q = np.asarray(q, float)
+    n = p.size
+    weighted = q_err is not None and np.all(np.isfinite(q_err)) and np.all(np.asarray(q_err) > 0)
+    w = 1.0 / np.asarray(q_err, float) ** 2 if weighted else np.ones(n)
+    A = np.column_stack([p, np.ones(n)]) if intercept else p[:, None]
+    k = A.shape[1]
+    out = {"n_points": n, "M": np.nan, "M_err": np.nan, "c_Pa": 0.0, "c_err_Pa": 0.0,
+           "phi_deg": np.nan, "rms_resid_Pa": np.nan, "chi2_red": np.nan,
+           "residuals": np.full(n, np.nan)}
+    if n < k:
+        return out
+    sw = np.sqrt(w)
+    coef, *_ = np.linalg.lstsq(A * sw[:, None], q * sw, rcond=None)
+    resid = q - A @ coef
+    dof = n - k
+    cov = np.linalg.pinv((A * w[:, None]).T @ A)
+    if dof > 0:
+        chi2 = float(np.sum(w * resid ** 2) / dof)
+        scale = max(1.0, chi2) if weighted else chi2  # unweighted: σ² estimated from residuals
+        cov = cov * scale
+        out["chi2_red"] = chi2 if weighted else np.nan
+    else:
+        cov = cov * np.nan
+    M = float(coef[0])
+    out.update(M=M, M_err=float(np.sqrt(cov[0, 0])), residuals=resid,
+               rms_resid_Pa=float(np.sqrt(np.mean(resid ** 2))))
+    if intercept:
+        out.update(c_Pa=float(coef[1]), c_err_Pa=float(np.sqrt(cov[1, 1])))
+    s = 3.0 * M / (3.0 + M)
+    out["phi_deg"] = float(np.degrees(np.arcsin(s))) if -1 <= s <= 1 else np.nan
+    return out
+
+
+def fit_points(points):
+    """Mohr–Coulomb fits per (packing, model, N, I); fills the residual columns of ``points``.
+
+    Returns
+    -------
+    list of dict
+        LOCI_FITS rows (two per group: ``origin`` and ``intercept``).
+    """
+    groups = {}
+    for i, pt in enumerate(points):
+        groups.setdefault(tuple(pt[k] for k in _FIT_KEYS), []).append(i)
+    fits = []
+    for key in sorted(groups, key=str):
+        idx = groups[key]
+        p = np.array([points[i]["p_Pa"] for i in idx])
+        q = np.array([points[i]["q_Pa"] for i in idx])
+        qe = np.array([points[i]["q_err_Pa"] for i in idx])
+        for name, icpt in (("origin", False), ("intercept", True)):
+            f = fit_line(p, q, qe, intercept=icpt)
+            for j, i in enumerate(idx):
+                points[i]["resid_" + name + "_Pa"] = float(f["residuals"][j])
+            row = _blank(schema.LOCI_FITS)
+            row.update(dict(zip(_FIT_KEYS, key)))
+            row["fit"] = name
+            row.update({k: v for k, v in f.items() if k != "residuals"})
+            fits.append(row)
+    return fits
+
+
+# ------------------------------------------------------------------------------------------
+# tables: build, write, read
+# ------------------------------------------------------------------------------------------
+def _columns(rows, spec):
+    """List of row dicts → {column: ndarray} in schema order and dtype."""
+    out = {}
+    for c in spec:
+        vals = [r.get(c.name) for r in rows]
+        if c.dtype == "f":
+            out[c.name] = np.array([np.nan if v is None else float(v) for v in vals], dtype=float)
+        elif c.dtype == "i":
+            out[c.name] = np.array([-1 if v is None else int(v) for v in vals], dtype=np.int64)
+        else:
+            out[c.name] = np.array(["" if v is None else str(v) for v in vals], dtype=object)
+    return out
+
+
+def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=None):
+    """Loci tables from triaxial product paths.
+
+    Returns
+    -------
+    dict
+        ``{"runs": {col: array}, "points": {...}, "fits": {...}}`` (schema LOCI_TABLES).
+    """
+    rows = []
+    for path in paths:
+        try:
+            curves = load_triaxial(path)
+        except Exception as e:  # one unreadable product must not sink the table
+            row = _blank(schema.LOCI_RUNS)
+            row.update(path=str(path), status="error", reason=f"{type(e).__name__}: {e}",
+                       criterion=f"plateau:{method}", sliding_threshold=sliding_threshold)
+            rows.append(row)
+            if log:
+                log(f"loci: {path}: unreadable ({e})")
+            continue
+        row = run_row(curves, method, sliding_threshold)
+        if log and row["status"] != "ok":
+            log(f"loci: {path}: {row['status']}: {row['reason']}")
+        rows.append(row)
+    points = aggregate(rows)
+    fits = fit_points(points)
+    return {"runs": _columns(rows, schema.LOCI_RUNS), "points": _columns(points, schema.LOCI_POINTS),
+            "fits": _columns(fits, schema.LOCI_FITS)}
+
+
+def _atomic(path, writer, suffix):
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=d)
+    os.close(fd)
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_hdf5(tables, path, meta=None):
+    """Write the loci tables to ``path`` (layout in :mod:`postprocess.schema`, LOCI section)."""
+    import h5py
+
+    from .h5md import git_commit
+
+    def w(tmp):
+        with h5py.File(tmp, "w") as f:
+            f.attrs["loci_version"] = schema.LOCI_VERSION
+            f.attrs["kind"] = "loci"
+            f.attrs["git_commit"] = git_commit()
+            f.attrs["date"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            f.attrs["command"] = " ".join(sys.argv)
+            for k, v in (meta or {}).items():
+                f.attrs[k] = v if isinstance(v, (str, int, float)) else json.dumps(v)
+            for tname, spec in schema.LOCI_TABLES.items():
+                g = f.create_group(f"{schema.LOCI}/{tname}")
+                cols = tables[tname]
+                for c in spec:
+                    data = cols[c.name]
+                    if c.dtype == "s":
+                        d = g.create_dataset(c.name, data=np.array(data, dtype=object),
+                                             dtype=h5py.string_dtype("utf-8"))
+                    else:
+                        d = g.create_dataset(c.name, data=data)
+                    d.attrs["unit"] = c.unit
+                    d.attrs["description"] = c.description
+    return _atomic(path, w, ".h5")
+
+
+def read_hdf5(path):
+    """Read and check a loci file; return ``(tables, attrs)``.
+
+    Raises
+    ------
+    postprocess.h5md.SchemaError
+        If the version, a column, a unit or a length does not match the schema.
+    """
+    import h5py
+
+    from .h5md import SchemaError
+
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("kind") != "loci" or int(f.attrs.get("loci_version", -1)) != schema.LOCI_VERSION:
+            raise SchemaError(f"{path}: not a loci file of version {schema.LOCI_VERSION}")
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        tables = {}
+        for tname, spec in schema.LOCI_TABLES.items():
+            g = f.get(f"{schema.LOCI}/{tname}")
+            if g is None:
+                raise SchemaError(f"{path}: no {schema.LOCI}/{tname}")
+            cols, n = {}, None
+            for c in spec:
+                if c.name not in g:
+                    raise SchemaError(f"{path}: {schema.LOCI}/{tname} lacks column {c.name!r}")
+                d = g[c.name]
+                if d.attrs.get("unit") != c.unit:
+                    raise SchemaError(f"{path}: {tname}/{c.name} unit {d.attrs.get('unit')!r} != {c.unit!r}")
+                v = d.asstr()[()] if c.dtype == "s" else d[()]
+                if c.dtype == "s":
+                    v = np.array(v, dtype=object)
+                n = len(v) if n is None else n
+                if len(v) != n:
+                    raise SchemaError(f"{path}: {tname} columns have different lengths")
+                cols[c.name] = v
+            tables[tname] = cols
+    return tables, attrs
+
+
+def _fmt(v, dtype):
+    if dtype == "f":
+        return "nan" if not np.isfinite(v) else repr(float(v))
+    return str(v)
+
+
+def write_csv(tables, stem):
+    """Write ``<stem>_runs.csv``, ``<stem>_points.csv``, ``<stem>_fits.csv`` (SI, schema order)."""
+    paths = []
+    for tname, spec in schema.LOCI_TABLES.items():
+        cols = tables[tname]
+        n = len(cols[spec[0].name])
+
+        def w(tmp, spec=spec, cols=cols, n=n):
+            with open(tmp, "w", newline="") as fh:
+                wr = csv.writer(fh)
+                wr.writerow([c.name for c in spec])
+                for i in range(n):
+                    wr.writerow([_fmt(cols[c.name][i], c.dtype) for c in spec])
+        paths.append(_atomic(f"{stem}_{tname}.csv", w, ".csv"))
+    return paths
+
+
+def read_csv(stem):
+    """Read the CSV companions back into the same ``{table: {col: array}}`` structure."""
+    tables = {}
+    for tname, spec in schema.LOCI_TABLES.items():
+        with open(f"{stem}_{tname}.csv", newline="") as fh:
+            rd = csv.reader(fh)
+            head = next(rd)
+            if head != [c.name for c in spec]:
+                raise ValueError(f"{stem}_{tname}.csv: columns {head} != schema {[c.name for c in spec]}")
+            rows = list(rd)
+        cols = {}
+        for j, c in enumerate(spec):
+            vals = [r[j] for r in rows]
+            if c.dtype == "f":
+                cols[c.name] = np.array([float(v) for v in vals], float)
+            elif c.dtype == "i":
+                cols[c.name] = np.array([int(v) for v in vals], np.int64)
+            else:
+                cols[c.name] = np.array(vals, dtype=object)
+        tables[tname] = cols
+    return tables
+
+
+def format_table(tables):
+    """Human-readable points and fits, stresses in kPa."""
+    pts, fits = tables["points"], tables["fits"]
+    lines = [f"{'packing':<8} {'model':<6} {'N':>6} {'I':>7} {'P kPa':>7} {'n':>2} "
+             f"{'p kPa':>16} {'q kPa':>16} {'q/p':>13} {'ε_q':>7}"]
+    for i in range(len(pts["packing"])):
+        lines.append(
+            f"{pts['packing'][i]:<8} {pts['model'][i]:<6} {pts['N'][i]:>6} {pts['inertial_number'][i]:>7.0e} "
+            f"{pts['P_Pa'][i] / 1e3:>7g} {pts['n_seeds'][i]:>2} "
+            f"{pts['p_Pa'][i] / 1e3:>9.1f} ± {pts['p_err_Pa'][i] / 1e3:<5.1f}"
+            f"{pts['q_Pa'][i] / 1e3:>9.1f} ± {pts['q_err_Pa'][i] / 1e3:<5.1f}"
+            f"{pts['q_over_p'][i]:>6.3f} ± {pts['q_over_p_err'][i]:<5.3f}{pts['eps_q_yield'][i]:>7.4f}")
+    lines.append("")
+    lines.append(f"{'packing':<8} {'model':<6} {'N':>6} {'fit':<9} {'n':>2} {'M':>15} {'c kPa':>15} "
+                 f"{'φ deg':>6} {'rms kPa':>8} {'χ²_red':>7}")
+    for i in range(len(fits["fit"])):
+        lines.append(
+            f"{fits['packing'][i]:<8} {fits['model'][i]:<6} {fits['N'][i]:>6} {fits['fit'][i]:<9} "
+            f"{fits['n_points'][i]:>2} {fits['M'][i]:>7.4f} ± {fits['M_err'][i]:<6.4f}"
+            f"{fits['c_Pa'][i] / 1e3:>7.1f} ± {fits['c_err_Pa'][i] / 1e3:<6.1f}"
+            f"{fits['phi_deg'][i]:>6.1f} {fits['rms_resid_Pa'][i] / 1e3:>8.2f} {fits['chi2_red'][i]:>7.2f}")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.loci", description=__doc__.splitlines()[0])
+    ap.add_argument("paths", nargs="*", help="triaxial products (default: RUNS/**/triax_P*.h5)")
+    ap.add_argument("--runs", default=RUNS_DIR, help="directory searched for products (default runs)")
+    ap.add_argument("--out", default=DEFAULT_OUT,
+                    help="output stem: STEM.h5 and STEM_{runs,points,fits}.csv (default results/loci)")
+    ap.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS, help="plateau detector")
+    ap.add_argument("--sliding", type=float, default=DEFAULT_SLIDING,
+                    help="fraction of sliding contacts for the alternative yield point (default 0.1)")
+    a = ap.parse_args(argv)
+    paths = a.paths or find_triaxial(a.runs, TRIAXIAL_GLOB)
+    if not paths:
+        print(f"loci: no triaxial products under {a.runs}/{TRIAXIAL_GLOB}; run `make batch` or "
+              f"`make triaxial` first", file=sys.stderr)
+        return 1
+    tables = build(paths, a.method, a.sliding, log=lambda m: print(m, file=sys.stderr))
+    h5 = write_hdf5(tables, a.out + ".h5", meta={"criterion": f"plateau:{a.method}",
+                                                  "sources": list(map(str, paths))})
+    csvs = write_csv(tables, a.out)
+    print(format_table(tables))
+    n_ok = int(np.sum(tables["runs"]["status"] == "ok"))
+    print(f"\nloci: {n_ok}/{len(paths)} runs reached the q_T plateau; wrote {h5}, " + ", ".join(csvs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""postprocess.loci: locus table from synthetic products, fits, schema round trip."""
+import numpy as np
+import pytest
+
+from postprocess import loci, schema
+from postprocess.h5md import SchemaError
+from tests.postprocess.fixtures import triax_path, write_triaxial
+
+M_TRUE = 0.4  # q = M p on the synthetic locus
+
+
+def _sweep(root, packing="iso", pressures=(100e3, 400e3, 1600e3), seeds=(1, 2), noise=0.02):
+    """Products whose q at the q_T onset lies on q ≈ M p (q_T∞ + q_N(onset) chosen so)."""
+    truths = []
+    for P in pressures:
+        for s in seeds:
+            # q = q_N + q_T; with x_n ≪ onset the normal part is at its plateau as well
+            qT = 0.15 * P
+            qN = M_TRUE * P / (1 - 2 * M_TRUE / 3) - qT  # p = P + 2q/3 → q/p = M
+            truths.append(write_triaxial(triax_path(root, packing, P, seed=s), P=P, packing=packing,
+                                         seed=s, qT_inf=qT, qN_inf=qN, x_n=0.002, noise=noise,
+                                         noise_seed=s, n=400))
+    return truths
+
+
+def test_build_points_fits_and_roundtrip(tmp_path):
+    truths = _sweep(tmp_path / "runs")
+    short = write_triaxial(triax_path(tmp_path / "runs", "iso", 800e3, seed=9), P=800e3,
+                           packing="iso", seed=9, eps_max=0.008, n=200, noise=0.02)
+    paths = loci.find_triaxial(str(tmp_path / "runs"))
+    assert len(paths) == 7
+    t = loci.build(paths)
+    runs, pts, fits = t["runs"], t["points"], t["fits"]
+    assert sorted(runs["status"]) == ["not_reached"] + ["ok"] * 6
+    i = list(runs["path"]).index(short["path"])
+    assert runs["reason"][i] and np.isfinite(runs["eps_q_yield"][i])  # partial estimate kept
+    # three sweep points, two seeds each, error bars from the seed scatter
+    assert list(pts["P_Pa"]) == [100e3, 400e3, 1600e3] and list(pts["n_seeds"]) == [2, 2, 2]
+    assert list(pts["seeds"]) == ["1;2"] * 3
+    np.testing.assert_allclose(pts["q_over_p"], M_TRUE, rtol=0.03)
+    assert (pts["q_err_Pa"] > 0).all()
+    origin = {k: fits[k][0] for k in fits}
+    assert origin["fit"] == "origin" and origin["M"] == pytest.approx(M_TRUE, rel=0.03)
+    assert np.sin(np.radians(origin["phi_deg"])) == pytest.approx(3 * origin["M"] / (3 + origin["M"]))
+    icpt = {k: fits[k][1] for k in fits}
+    assert icpt["fit"] == "intercept" and abs(icpt["c_Pa"]) < 0.03 * 1600e3
+    np.testing.assert_allclose(pts["q_Pa"] - origin["M"] * pts["p_Pa"], pts["resid_origin_Pa"], atol=1e-6)
+    # sliding and peak alternatives were evaluated (the fixture's q rises monotonically: no peak)
+    assert np.isfinite(runs["eps_q_sliding"][runs["status"] == "ok"]).all()
+    assert np.isnan(runs["eps_q_peak"]).all()
+
+    # HDF5 and CSV round trips: same columns, units, values
+    h5 = loci.write_hdf5(t, str(tmp_path / "out" / "loci.h5"), meta={"criterion": "plateau:mser"})
+    back, attrs = loci.read_hdf5(h5)
+    assert attrs["kind"] == "loci" and attrs["loci_version"] == schema.LOCI_VERSION
+    loci.write_csv(t, str(tmp_path / "out" / "loci"))
+    back_csv = loci.read_csv(str(tmp_path / "out" / "loci"))
+    for b in (back, back_csv):
+        for tname, spec in schema.LOCI_TABLES.items():
+            assert set(b[tname]) == {c.name for c in spec}
+            for c in spec:
+                got, want = b[tname][c.name], t[tname][c.name]
+                if c.dtype == "f":
+                    np.testing.assert_array_equal(np.asarray(got, float), np.asarray(want, float))
+                else:
+                    assert list(got) == list(want), (tname, c.name)
+    text = loci.format_table(t)
+    assert "kPa" in text and "origin" in text
+
+
+def test_schema_loci_section_is_consistent():
+    for tname, spec in schema.LOCI_TABLES.items():
+        names = [c.name for c in spec]
+        assert len(names) == len(set(names)), tname
+        for c in spec:
+            assert c.dtype in "fis"
+            assert c.unit in ("1", "Pa")
+            # SI inside files: a Pa column says so in its name, nothing in kPa
+            assert (c.unit == "Pa") == c.name.endswith("_Pa") and "kPa" not in c.name
+
+
+def test_read_refuses_a_wrong_unit(tmp_path):
+    import h5py
+    t = loci.build([write_triaxial(tmp_path / "triax_P800.h5", n=300)["path"]])
+    h5 = loci.write_hdf5(t, str(tmp_path / "loci.h5"))
+    with h5py.File(h5, "a") as f:
+        f["/loci/points/q_Pa"].attrs["unit"] = "kPa"
+    with pytest.raises(SchemaError, match="unit"):
+        loci.read_hdf5(h5)
+
+
+def test_fit_line_exact_and_weighted():
+    p = np.array([1e5, 2e5, 4e5, 8e5])
+    f = loci.fit_line(p, 0.5 * p + 1e4, intercept=True)
+    assert f["M"] == pytest.approx(0.5) and f["c_Pa"] == pytest.approx(1e4)
+    f0 = loci.fit_line(p, 0.5 * p, q_err=np.full(4, 1e3))
+    assert f0["M"] == pytest.approx(0.5) and f0["chi2_red"] == pytest.approx(0, abs=1e-12)
+    # an outlier with a huge error bar barely moves the weighted fit
+    q = 0.5 * p
+    q[0] += 5e4
+    fw = loci.fit_line(p, q, q_err=np.array([1e6, 1e3, 1e3, 1e3]))
+    assert fw["M"] == pytest.approx(0.5, rel=1e-3)
+
+
+def test_main_writes_files(tmp_path, capsys):
+    write_triaxial(triax_path(tmp_path / "runs", "aniso", 800e3), P=800e3, n=300)
+    rc = loci.main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "res" / "loci")])
+    assert rc == 0
+    assert (tmp_path / "res" / "loci.h5").exists() and (tmp_path / "res" / "loci_points.csv").exists()
+    assert "1/1 runs reached" in capsys.readouterr().out
+    assert loci.main(["--runs", str(tmp_path / "nothing")]) == 1
