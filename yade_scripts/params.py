@@ -1,0 +1,173 @@
+"""Validation of the compression and triaxial parameters — pure, no YADE.
+
+Every check runs before any YADE work, so a bad ``make triaxial P=-1`` fails in a
+fraction of a second with the parameter's name and its allowed range. SI inside:
+the CLI converts kPa with :func:`postprocess.units.from_kPa` before calling here.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+#: contact models (docs/dem.md: "Contact models")
+MODELS = ("hertz", "linear")
+#: named packings of the packings engineer (a path to an ``.h5`` product is also allowed)
+PACKINGS = ("aniso", "iso")
+
+#: allowed ranges (inclusive bounds unless noted); name -> (lo, hi, unit, why)
+RANGES = {
+    "P": (1.0e3, 1.0e8, "Pa", "1 kPa .. 100 MPa: glass beads stay elastic and the time step finite"),
+    "inertial_number": (1.0e-6, 0.1, "1", "I > 0.1 is no longer quasi-static; I < 1e-6 never ends"),
+    "N": (50, 2_000_000, "1", "fewer than 50 spheres are no assembly"),
+    "seed": (0, 2 ** 31 - 1, "1", "a non-negative 32-bit integer"),
+    "dt_safety": (1.0e-3, 1.0, "1", "fraction of the critical time step (≤ 1 is stable)"),
+    "max_strain": (1.0e-3, 0.5, "1", "deviatoric-strain limit of the shear stage"),
+    "phi_target": (0.4, 0.74, "1", "below 0.4 is a gas, 0.74 is the densest sphere packing"),
+    "mu_compaction": (0.0, 1.0, "1", "friction coefficient during the isotropic compaction"),
+    "record_strain": (1.0e-5, 0.05, "1", "deviatoric strain between two records"),
+}
+
+#: smallest box edge in mean particle diameters (wall layering dominates below it)
+MIN_BOX_DIAMETERS = 4.0
+#: solid fraction below which the spheres are too few for their box
+MIN_SOLID_FRACTION = 0.30
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names both."""
+
+
+def _in_range(name, value, lo=None, hi=None):
+    rlo, rhi, unit, why = RANGES[name]
+    lo = rlo if lo is None else lo
+    hi = rhi if hi is None else hi
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}={value!r} is not a number; allowed {lo:g} ≤ {name} ≤ {hi:g} "
+                             f"[{unit}] ({why})") from None
+    if not math.isfinite(v) or v < lo or v > hi:
+        raise ParameterError(f"{name}={value!r} [{unit}] is outside the allowed range "
+                             f"{lo:g} ≤ {name} ≤ {hi:g} ({why})")
+    return v
+
+
+def validate_model(model):
+    """Return ``model`` if it is one of :data:`MODELS`, else raise :class:`ParameterError`."""
+    if model not in MODELS:
+        raise ParameterError(f"model={model!r} is unknown; allowed: {', '.join(MODELS)}")
+    return model
+
+
+def validate_packing(packing):
+    """A named packing (:data:`PACKINGS`) or an existing ``.h5`` file."""
+    if packing in PACKINGS:
+        return packing
+    if isinstance(packing, str) and packing.endswith(".h5"):
+        if not os.path.exists(packing):
+            raise ParameterError(f"packing={packing!r}: no such file; allowed: {', '.join(PACKINGS)} "
+                                 f"or an existing packing product ending in .h5")
+        return packing
+    raise ParameterError(f"packing={packing!r} is unknown; allowed: {', '.join(PACKINGS)} "
+                         f"or a path to a packing product ending in .h5")
+
+
+def validate_int(name, value):
+    v = _in_range(name, value)
+    if v != int(v):
+        raise ParameterError(f"{name}={value!r} must be an integer")
+    return int(v)
+
+
+def validate_triaxial(P, inertial_number=1e-3, model="hertz", packing=None, N=None, seed=None,
+                      dt_safety=0.5, max_strain=0.1, record_strain=1e-3):
+    """Check the parameters of a triaxial run; return them as a dict (SI).
+
+    Parameters
+    ----------
+    P : float
+        Mean pressure held during shear [Pa] (> 0).
+    inertial_number : float
+        Target inertial number I = ε̇ d sqrt(ρ/P) of the shear (0 < I ≤ 0.1).
+    model : {"hertz", "linear"}
+    packing : str, optional
+        ``"aniso"``, ``"iso"`` or a path to an ``.h5`` packing product.
+    N, seed : int, optional
+    dt_safety : float
+        Time step as a fraction of the critical one (GlobalStiffnessTimeStepper).
+    max_strain : float
+        Deviatoric-strain limit of the shear stage.
+    record_strain : float
+        Deviatoric strain between records.
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter and its allowed range.
+    """
+    out = {"P": _in_range("P", P), "inertial_number": _in_range("inertial_number", inertial_number),
+           "model": validate_model(model), "dt_safety": _in_range("dt_safety", dt_safety),
+           "max_strain": _in_range("max_strain", max_strain),
+           "record_strain": _in_range("record_strain", record_strain)}
+    if out["record_strain"] * 20 > out["max_strain"]:
+        raise ParameterError(f"record_strain={record_strain!r} gives fewer than 20 records up to "
+                             f"max_strain={max_strain!r}; the plateau detector needs more")
+    if packing is not None:
+        out["packing"] = validate_packing(packing)
+    if N is not None:
+        out["N"] = validate_int("N", N)
+    if seed is not None:
+        out["seed"] = validate_int("seed", seed)
+    return out
+
+
+def validate_compress(phi_target=0.64, mu_compaction=0.0, inertial_number=1e-3, model="hertz",
+                      dt_safety=0.5, p_cap=50e3):
+    """Check the parameters of the isotropic compaction; return them as a dict (SI).
+
+    ``p_cap`` [Pa] is the mean pressure at which compaction stops if ``phi_target`` is
+    out of reach (1 kPa .. 100 MPa).
+    """
+    return {"phi_target": _in_range("phi_target", phi_target),
+            "mu_compaction": _in_range("mu_compaction", mu_compaction),
+            "inertial_number": _in_range("inertial_number", inertial_number),
+            "model": validate_model(model), "dt_safety": _in_range("dt_safety", dt_safety),
+            "p_cap": _in_range("P", p_cap)}
+
+
+def validate_scene(box_size, radii, solid_fraction=None):
+    """Check that a scene fills its box: enough diameters per edge and enough solid.
+
+    Parameters
+    ----------
+    box_size : array_like, shape (3,)
+        Edge lengths between the wall faces [m].
+    radii : array_like
+        Sphere radii [m].
+    solid_fraction : float, optional
+        Solid volume / box volume; computed from ``radii`` if omitted.
+
+    Raises
+    ------
+    ParameterError
+        If an edge is shorter than :data:`MIN_BOX_DIAMETERS` mean diameters, or the solid
+        fraction is below :data:`MIN_SOLID_FRACTION` (too few spheres for the box).
+    """
+    import numpy as np
+
+    L = np.asarray(box_size, dtype=float)
+    r = np.asarray(radii, dtype=float)
+    if L.shape != (3,) or not np.all(np.isfinite(L)) or np.any(L <= 0):
+        raise ParameterError(f"box_size={L.tolist()} must be three positive edge lengths [m]")
+    if r.size < RANGES["N"][0]:
+        raise ParameterError(f"N={r.size} spheres: allowed N ≥ {RANGES['N'][0]} ({RANGES['N'][3]})")
+    d = 2.0 * float(r.mean())
+    if L.min() < MIN_BOX_DIAMETERS * d:
+        raise ParameterError(f"box edge {L.min():.4g} m is {L.min() / d:.2f} mean diameters; allowed "
+                             f"≥ {MIN_BOX_DIAMETERS:g} diameters (the walls would dominate)")
+    phi = float(4.0 / 3.0 * np.pi * np.sum(r ** 3) / np.prod(L)) if solid_fraction is None else solid_fraction
+    if phi < MIN_SOLID_FRACTION:
+        raise ParameterError(f"solid fraction {phi:.3f} of {r.size} spheres in a box of "
+                             f"{L.tolist()} m: the scene is too small for its box "
+                             f"(allowed φ ≥ {MIN_SOLID_FRACTION:g})")
+    return phi
