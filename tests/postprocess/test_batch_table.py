@@ -1,0 +1,173 @@
+"""yade_scripts.table (YADE table semantics) and yade_scripts.batch (make triaxial per line)."""
+import json
+import os
+import stat
+import sys
+import textwrap
+
+import pytest
+
+from yade_scripts import batch as B
+from yade_scripts import table as T
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+TRICKY = """\
+# a comment line, then a blank line
+
+P      packing   N!   !OMP_NUM_THREADS   model    # headings, with a comment
+800e3  'aniso'   2000  1                 'hertz'
+   # a comment inside the table
+
+1600e3 =         =     2                 *        # '=' repeats the previous line
+2*pi   'iso'     2000  1                 'linear'
+2*pi   'iso'     2000  1                 'linear'
+"""
+
+WITH_DESCRIPTION = """\
+P  packing  description
+1  'a'      first
+2  'b'      second!
+"""
+
+
+def _write(tmp_path, text, name="t.table"):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_file_line_numbers_headings_repeat_and_description(tmp_path):
+    t = T.TableParamReader(_write(tmp_path, TRICKY))
+    d = t.paramDict()
+    assert t.lines == [4, 7, 8, 9]  # FILE line numbers, blank and comment lines counted
+    assert t.headings == ["P", "packing", "N", "!OMP_NUM_THREADS", "model"]  # trailing '!' removed
+    assert d[7] == {"P": "1600e3", "packing": "'aniso'", "N": "2000", "!OMP_NUM_THREADS": "2",
+                    "model": "*", "description": "N=2000__line=7__"}
+    # description from the '!'-suffixed column only; a repeated one gets the line number
+    descs = [d[ln]["description"] for ln in t.lines]
+    assert descs == ["N=2000", "N=2000__line=7__", "N=2000__line=8__", "N=2000__line=9__"]
+    assert T.env_columns(d[7]) == {"OMP_NUM_THREADS": "2"}
+
+
+def test_evaluate_defaults_and_math(tmp_path):
+    d = T.TableParamReader(_write(tmp_path, TRICKY)).paramDict()
+    defaults = {"P": 1.0, "packing": "x", "N": 10, "model": "hertz", "seed": 5}
+    v = T.evaluate(d[7], defaults)
+    assert v == {"P": 1600e3, "packing": "aniso", "N": 2000, "model": "hertz", "seed": 5}
+    assert T.evaluate(d[8], defaults)["P"] == pytest.approx(6.283185307179586)  # math names
+    with pytest.raises(NameError, match="no default"):
+        T.evaluate(d[7], {"P": 1.0})
+    assert T.read(_write(tmp_path, TRICKY))[7]["model"] == "*"
+
+
+def test_description_column_and_errors(tmp_path):
+    d = T.TableParamReader(_write(tmp_path, WITH_DESCRIPTION)).paramDict()
+    assert d == {2: {"P": "1", "packing": "'a'", "description": "first"},
+                 3: {"P": "2", "packing": "'b'", "description": "second!"}}
+    with pytest.raises(T.TableError, match="values for"):
+        T.TableParamReader(_write(tmp_path, "a b\n1 2\n3\n", "bad.table"))
+    with pytest.raises(T.TableError, match="previous"):
+        T.TableParamReader(_write(tmp_path, "a b\n= 2\n", "bad2.table"))
+    with pytest.raises(T.TableError, match="empty"):
+        T.TableParamReader(_write(tmp_path, "# nothing\n\n", "empty.table"))
+
+
+def test_parse_lines():
+    assert T.parse_lines("3,5-7,40", [3, 5, 6, 7, 9]) == ([3, 5, 6, 7], [40])
+
+
+def test_project_tables():
+    fig8 = T.TableParamReader(os.path.join(ROOT, "yade_scripts/tables/fig8.table"))
+    rows = [T.evaluate(r) for r in fig8.paramDict().values()]
+    for packing in ("aniso", "iso"):
+        ps = sorted(r["P"] for r in rows if r["packing"] == packing)
+        assert len(ps) >= 6 and ps[0] == 100e3 and ps[-1] == 5000e3
+    assert {tuple(sorted(r)) for r in rows} == {("I", "N", "P", "model", "packing", "seed")}
+    smoke = T.TableParamReader(os.path.join(ROOT, "yade_scripts/tables/smoke.table"))
+    assert len(smoke.lines) == 2
+
+
+def test_make_variables():
+    mv = B.make_variables({"P": "800e3", "packing": "'iso'", "N": "2000", "seed": "1",
+                           "model": "'linear'", "I": "1e-3", "description": "x"})
+    assert mv == {"P": "800", "PACKING": "iso", "N": "2000", "SEED": "1", "MODEL": "linear", "I": "1e-3"}
+    assert B.make_variables({"P": "*", "packing": "'aniso'"}) == {"PACKING": "aniso"}
+    assert B.make_variables({"P": "3000e3"})["P"] == "3000"
+    with pytest.raises(T.TableError):
+        B.make_variables({"P": "1", "bogus": "2"})
+
+
+FAKE_MAKE = """\
+#!{python}
+# stands in for `make triaxial`: writes the product the Makefile would, at its README name
+import sys
+sys.path.insert(0, {root!r})
+from tests.postprocess.fixtures import write_triaxial
+from yade_scripts import batch
+v = dict(a.split("=", 1) for a in sys.argv[2:])
+d = batch.makefile_defaults({makefile!r})
+path = batch.expected_product(v, d)
+open("make.log", "a").write(" ".join(sys.argv[1:]) + "\\n")
+vv = {{**d, **v}}
+write_triaxial(path, P=float(vv["P"]) * 1e3, packing=vv["PACKING"], N=int(vv["N"]),
+               seed=int(vv["SEED"]), model=vv["MODEL"], inertial_number=float(vv["I"]), n=120)
+"""
+
+
+def test_batch_runs_each_line_once_and_collects_products(tmp_path, monkeypatch):
+    fake = tmp_path / "fake-make"
+    fake.write_text(FAKE_MAKE.format(python=sys.executable, root=ROOT,
+                                     makefile=os.path.join(ROOT, "Makefile")))
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    table = _write(tmp_path, textwrap.dedent("""\
+        # two lines
+        P      packing  N    seed  model     I
+        100e3  'aniso'  200  1     'linear'  1e-2
+        5000e3 'iso'    200  2     'linear'  1e-2
+        """))
+    monkeypatch.chdir(tmp_path)
+    rc = B.main([table, "--make", str(fake)])
+    assert rc == 0
+    man = json.loads((tmp_path / "runs" / "batch" / "t.json").read_text())
+    assert [man["lines"][k]["status"] for k in ("3", "4")] == ["done", "done"]
+    assert man["lines"]["3"]["product"] == "runs/aniso-N200-s1/linear/triax_P100_I1e-2.h5"
+    assert os.path.exists(man["lines"]["4"]["product"])
+    assert (tmp_path / "make.log").read_text().splitlines() == [
+        "triaxial P=100 N=200 PACKING=aniso SEED=1 MODEL=linear I=1e-2",
+        "triaxial P=5000 N=200 PACKING=iso SEED=2 MODEL=linear I=1e-2"]
+    # second pass: everything finished, make is not called again
+    res = B.run_table(table, make=str(fake), log=lambda m: None)
+    assert [r["status"] for r in res.values()] == ["skipped", "skipped"]
+    assert len((tmp_path / "make.log").read_text().splitlines()) == 2
+    # a renamed product is still recognised by its parameters
+    os.rename("runs/aniso-N200-s1/linear/triax_P100_I1e-2.h5", "runs/aniso-N200-s1/linear/triax_P100.h5")
+    res = B.run_table(table, lines="3", make=str(fake), log=lambda m: None)
+    assert res[3]["status"] == "skipped" and res[3]["product"].endswith("triax_P100.h5")
+
+
+@pytest.mark.yade
+@pytest.mark.parametrize("text", [TRICKY, WITH_DESCRIPTION, "a b\n1 2\n\n3 4\n"], ids=["tricky", "description", "plain"])
+def test_same_as_yade_table_param_reader(tmp_path, text):
+    from yade_scripts.yadeenv import import_yade
+    yade = import_yade()
+    from yade.utils import TableParamReader as YadeReader
+    path = _write(tmp_path, text)
+    assert T.TableParamReader(path).paramDict() == YadeReader(path).paramDict()
+
+
+@pytest.mark.yade
+def test_same_values_as_yade_read_params_from_table(tmp_path):
+    from yade_scripts.yadeenv import import_yade
+    import_yade()
+    from yade import utils
+    path = _write(tmp_path, TRICKY)
+    # string defaults: YADE evals a '*' cell's default (and fails on a non-string) before
+    # assigning the default unchanged
+    defaults = {"P": "1.5", "packing": "'x'", "N": "3", "model": "'hertz'"}
+    for ln in (4, 7, 8):
+        utils.readParamsFromTable(tableFileLine=f"{path}:{ln}", noTableOk=False, **defaults)
+        from yade.params import table as yt
+        mine = T.evaluate(T.TableParamReader(path).paramDict()[ln], defaults)
+        for k in ("P", "packing", "N", "model"):
+            assert getattr(yt, k) == mine[k], (ln, k)
