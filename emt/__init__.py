@@ -12,7 +12,7 @@ Quick use::
     emt.omega(0.2)                           # q/p at first yield, Eq. (19)
     emt.consolidate([1e5, 8e5], sp).gamma    # γ̂(p), Figs. 1–2
     emt.sliding_threshold(0.2, 0.2)          # ε* of Eq. (6)
-    emt.yield_locus([1e6, 5e6], sp, p1=1e6)  # Fig. 3
+    emt.locus([1e6, 5e6], sp, p1=1e6)      # Fig. 3
     emt.AffineAssembly(sp).compute(p=8e5, gamma_t_max=-1e-3)   # contact-by-contact solver
 """
 from .parameters import (ContactOpeningError, EMTError, Fabric, Material, Specimen,
@@ -25,7 +25,7 @@ from .stress import (pressure, shear_stress, shear_stress_parts, strain_invarian
 from .consolidation import (ConsolidationResult, SlidingThreshold, consolidate, contact_loss_pressure,
                             elastic_ratio, sliding_margin, sliding_threshold)
 from .yield_locus import (ChiResult, LocusResult, chi, first_yield_elastic, omega, omega_exact, omega_isotropic,
-                          triaxial_critical_angle, yield_locus)
+                          triaxial_critical_angle, locus)
 
 from .assembly import AffineAssembly, AssemblyResult, FirstYield
 

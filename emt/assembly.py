@@ -44,7 +44,7 @@ from scipy.optimize import brentq
 from .contact import KT_COEF
 from .fabric import a as a_fun
 from .parameters import ContactOpeningError, EMTError, Specimen, check_positive_array, check_range
-from .quadrature import DEFAULT_NODES, half_nodes, sphere_nodes
+from .quadrature import DEFAULT_NODES, half_nodes
 from .stress import check_closed
 
 __all__ = ["LAWS", "AffineAssembly", "AssemblyResult", "FirstYield"]
@@ -108,6 +108,8 @@ class AssemblyResult:
     sliding : ndarray of bool, shape (steps, nodes)
     mobilization : ndarray, shape (steps, nodes)
         |T|/(μP) after the Coulomb cap.
+    mobilization_trial : ndarray, shape (steps, nodes)
+        Trial (elastic predictor) |T|/(μP) before the cap.
     T_over_P : ndarray, shape (steps, nodes)
         Tangential force along t̂ divided by P (signed; |T|/P in the 3-D mode).
     sigma : ndarray, shape (steps, 3, 3)
@@ -132,6 +134,7 @@ class AssemblyResult:
     weight: np.ndarray = field(repr=False)
     sliding: np.ndarray = field(repr=False)
     mobilization: np.ndarray = field(repr=False)
+    mobilization_trial: np.ndarray = field(repr=False)
     T_over_P: np.ndarray = field(repr=False)
     sigma: np.ndarray = field(repr=False)
     law: str = "secant"
@@ -164,7 +167,7 @@ class AssemblyResult:
         m0, m1 = self.mobilization_max[j], self.mobilization_max[k]
         f = 0.0 if m1 == m0 else float(np.clip((1.0 - m0) / (m1 - m0), 0.0, 1.0))
         lerp = lambda v: float(v[j] + f * (v[k] - v[j]))
-        node = int(np.argmax(self.mobilization[k]))
+        node = int(np.argmax(self.mobilization_trial[k]))
         return FirstYield(p=lerp(self.p), q=lerp(self.q), gamma_t=lerp(self.gamma_t),
                           theta=float(np.arccos(abs(self.cos_theta[node]))), step=k)
 
@@ -180,7 +183,10 @@ class _Nodes:
             self.w = w * a_fun(eps, x)  # ∫ a (...) sinθ dθ
             self.alpha = None
         else:
-            x, wx = sphere_nodes(n_theta)
+            # the axisymmetric nodes and their mirror θ → π − θ, each on n_phi meridians:
+            # the full-sphere sum then differs from the reduced one only by round-off
+            xh, wh = half_nodes(n_theta)
+            x, wx = np.concatenate([xh, -xh]), 0.5 * np.concatenate([wh, wh])
             ph = 2.0 * math.pi * np.arange(n_phi) / n_phi
             X, PH = np.meshgrid(x, ph, indexing="ij")
             X, PH = X.ravel(), PH.ravel()
@@ -209,7 +215,7 @@ class AffineAssembly:
     ----------
     specimen : Specimen
     n_theta : int
-        Gauss–Legendre nodes in cosθ (on [0, 1] if ``n_phi == 0``, else on [−1, 1]).
+        Gauss–Legendre nodes in cosθ on [0, 1] (mirrored to [−1, 0] if ``n_phi > 0``).
     n_phi : int
         0 for the axisymmetric reduction, else number of uniform φ nodes (check mode).
     law : {'secant', 'incremental'}
@@ -374,7 +380,7 @@ class AffineAssembly:
                              sliding_fraction=float(np.sum(nd.weight * slide)),
                              opened_fraction=float(np.sum(nd.weight * opened)),
                              mobilization_max=float(np.max(np.where(opened, 0.0, mob_trial))),
-                             sliding=slide, mobilization=mob,
+                             sliding=slide, mobilization=mob, mobilization_trial=np.where(opened, 0.0, mob_trial),
                              T_over_P=np.divide(Tmag, P, out=np.zeros_like(P), where=P > 0), sigma=sig))
             st.update(state=new_state, Y=Y, s=s)
 
@@ -406,7 +412,8 @@ class AffineAssembly:
                              gamma=arr["gamma"], Delta=arr["Delta"], gamma_t=arr["gamma_t"], Delta_t=arr["Delta_t"],
                              sliding_fraction=arr["sliding_fraction"], opened_fraction=arr["opened_fraction"],
                              mobilization_max=arr["mobilization_max"], cos_theta=nd.x.copy(), weight=nd.weight.copy(),
-                             sliding=arr["sliding"], mobilization=arr["mobilization"], T_over_P=arr["T_over_P"],
+                             sliding=arr["sliding"], mobilization=arr["mobilization"],
+                             mobilization_trial=arr["mobilization_trial"], T_over_P=arr["T_over_P"],
                              sigma=arr["sigma"], law=self.law, n_theta=self.n_theta, n_phi=self.n_phi)
         self._result = res
         return res

@@ -88,6 +88,8 @@ def elastic_ratio(eps, nu, n=DEFAULT_NODES):
     Unique root in the admissible interval R_MIN < r < R_MAX; r(0, ν) = 0
     and sign(r) = sign(ε). Independent of p, G, k, φ and μ.
     """
+    if eps == 0.0:
+        return 0.0  # a ≡ 1: γ̂ = 0 satisfies Eq. (9) exactly, ∫₀^π (3cos²θ − 1) sinθ dθ = 0
     f = lambda r: eq9_residual(r, 1.0, eps, nu, n)
     return brentq(f, R_MIN, R_MAX, xtol=1e-15, rtol=1e-15, maxiter=200)
 
@@ -159,8 +161,10 @@ def sliding_threshold(mu, nu, n=DEFAULT_NODES):
     for rc, lo, hi in ((rp, 0.0, 1.0), (rm, -0.5, 0.0)):
         f = lambda e: elastic_ratio(e, nu, n) - rc
         flo, fhi = f(lo), f(hi)
-        if flo == 0.0:
+        if abs(flo) <= 1e-15:
             out.append(lo)
+        elif abs(fhi) <= 1e-15:
+            out.append(hi)
         elif flo * fhi > 0:
             out.append(None)
         else:

@@ -39,7 +39,7 @@ __all__ = [
     "ChiResult",
     "chi",
     "LocusResult",
-    "yield_locus",
+    "locus",
 ]
 
 
@@ -294,7 +294,7 @@ class LocusResult:
     consolidation: object
 
 
-def yield_locus(p, specimen=Specimen(), p1=None, n=DEFAULT_NODES):
+def locus(p, specimen=Specimen(), p1=None, n=DEFAULT_NODES):
     """Yield locus q(p) [Pa]: q = ωp for p ≤ p₁, q = χp for p > p₁ (Eqs. 19, 25).
 
     Parameters

@@ -1,0 +1,73 @@
+"""Command line: documented examples, JSON keys with units, argument errors."""
+import io
+import json
+import subprocess
+import sys
+import os
+
+import pytest
+
+import emt
+from emt.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def run(argv):
+    out = io.StringIO()
+    rc = main(argv, out=out)
+    return rc, out.getvalue()
+
+
+def test_omega_json_example():
+    rc, text = run(["omega", "--eps", "0.2", "--json"])
+    d = json.loads(text)
+    assert rc == 0 and d["eps"] == 0.2 and d["omega"] == pytest.approx(emt.omega(0.2), rel=1e-15)
+
+
+def test_consolidate_example_table_and_json():
+    argv = ["consolidate", "--eps", "0.2", "--p", "100", "800", "5000", "--k", "6", "--phi", "0.64"]
+    rc, text = run(argv)
+    assert rc == 0 and "p [kPa]" in text and "gamma/Delta" in text and len(text.splitlines()) == 6  # title, header, rule, 3 rows
+    rc, text = run(argv + ["--json"])
+    d = json.loads(text)
+    assert [s["p_kPa"] for s in d["states"]] == [100, 800, 5000]
+    ref = emt.consolidate([1e5, 8e5, 5e6], emt.Specimen.make(eps=0.2, k=6, phi=0.64))
+    assert [s["gamma"] for s in d["states"]] == pytest.approx(list(ref.gamma), rel=1e-14)
+    assert d["p1_kPa"] == "inf" and d["parameters"]["G_GPa"] == 17
+
+
+def test_locus_threshold_assembly_json():
+    rc, text = run(["threshold", "--json"])
+    eps_star = json.loads(text)["eps_star"]
+    assert eps_star == pytest.approx(emt.sliding_threshold(0.2, 0.2).eps_plus)
+    rc, text = run(["locus", "--eps", str(eps_star), "--p", "500", "2000", "--p1", "1000", "--json"])
+    pts = json.loads(text)["points"]
+    assert rc == 0 and [p["bent"] for p in pts] == [False, True] and pts[1]["q_kPa"] < 2000 * pts[0]["q_over_p"]
+    rc, text = run(["assembly", "--eps", "0.2", "--p", "800", "--steps", "40", "--json"])
+    d = json.loads(text)
+    assert rc == 0 and d["first_yield"]["q_over_p"] == pytest.approx(emt.omega(0.2), rel=2e-3)
+    assert {"p_kPa", "q_kPa", "q_N_kPa", "q_T_kPa"} <= set(d["rows"][0])
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["omega", "--nu", "0.5"], "nu = 0.5 is outside the allowed range -1 < nu < 0.5"),
+    (["omega", "--mu", "-1"], "mu = -1.0 is outside the allowed range 0 <= mu"),
+    (["consolidate", "--eps", "1.5", "--p", "100"], "eps = 1.5 is outside the allowed range -0.5 <= eps <= 1"),
+    (["consolidate", "--p", "0"], "p = 0 kPa is outside the allowed range p > 0 [kPa]"),
+    (["locus", "--p", "100", "--phi", "1.2"], "phi = 1.2 is outside the allowed range 0 < phi < 1"),
+    (["consolidate", "--eps", "0.9", "--p", "1e9", "--p1", "100"], "contact loss"),
+])
+def test_errors_name_parameter_and_exit_nonzero(argv, needle, capsys):
+    rc, _ = run(argv)
+    assert rc == 2 and needle in capsys.readouterr().err
+
+
+def test_python_m_emt_entry_point_and_argparse_error():
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    ok = subprocess.run([sys.executable, "-m", "emt", "omega", "--eps", "0.2", "--json"], capture_output=True,
+                        text=True, env=env, cwd=ROOT)
+    assert ok.returncode == 0 and json.loads(ok.stdout)["omega"] > 0
+    bad = subprocess.run([sys.executable, "-m", "emt", "consolidate", "--p", "1", "--p1", "-3"], capture_output=True,
+                         text=True, env=env, cwd=ROOT)
+    assert bad.returncode == 2 and "p1 = -3 is outside the allowed range" in bad.stderr
