@@ -50,7 +50,8 @@ def triax_path(root, packing="aniso", P=800e3, N=500, seed=1):
 def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear",
                    inertial_number=1e-3, n=600, eps_max=0.1, qT_inf=None, qN_inf=None,
                    x_c=0.005, x_n=0.01, overshoot=0.0, noise=0.0, phi=0.9, s_inf=0.3,
-                   x_s=0.01, noise_seed=0, extra_parameters=None):
+                   x_s=0.01, noise_seed=0, extra_parameters=None, fabric_eps0=None, coordination0=5.0,
+                   solid_fraction0=0.64):
     """Write a synthetic triaxial product; return the true curves.
 
     Parameters
@@ -65,7 +66,12 @@ def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear"
         Overshoot of q_T as a fraction of q_T∞ (see :func:`postprocess.synthetic.curve`).
     noise : float
         AR(1) noise on q_T (and on σ_zz) as a fraction of q_T∞.
+    fabric_eps0, coordination0, solid_fraction0 : float
+        Values of fabric_eps (default 0.05 aniso, 0.002 otherwise), coordination and
+        solid_fraction at the first record (they drift linearly afterwards).
     """
+    if fabric_eps0 is None:
+        fabric_eps0 = 0.05 if packing == "aniso" else 0.002
     qT_inf = 0.15 * P if qT_inf is None else qT_inf
     qN_inf = 0.25 * P if qN_inf is None else qN_inf
     eps = np.linspace(0.0, eps_max, n)
@@ -87,7 +93,8 @@ def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear"
     sig_T = _diag3(2 * qT / 3, 2 * qT / 3, -4 * qT / 3)
     _write_all(w, np.arange(n) * 100, np.arange(n) * 1e-4, {
         "strain": strain, "stress": sig, "stress_contact": sig, "stress_normal": sig - sig_T,
-        "stress_tangential": sig_T, "sliding_fraction": sl, "coordination": 5.0 - eps + z,
+        "stress_tangential": sig_T, "sliding_fraction": sl, "coordination": coordination0 - eps + z,
+        "fabric_eps": fabric_eps0 + 0.1 * eps, "solid_fraction": solid_fraction0 - 0.05 * eps,
         "mean_pressure": P + 2.0 * q / 3.0,
     })
     w.summary(P_Pa=float(P))

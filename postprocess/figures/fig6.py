@@ -1,0 +1,20 @@
+"""Fig. 6: normalised deviatoric stress partition (q/p, q_N/p, q_T/p) vs ε_q — anisotropic aggregate, confining pressure 800 kPa.
+
+    python -m postprocess.figures.fig6 [PRODUCTS...] [--packing aniso] [--P 800] [--out figures/fig6]
+"""
+from __future__ import annotations
+
+import sys
+
+from .partition import figure_main, make_figure, select_runs  # noqa: F401 (make_figure: tests)
+
+PACKING = "aniso"
+P_KPA = 800.0
+
+
+def main(argv=None):
+    return figure_main("fig6", PACKING, P_KPA, argv, doc=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
