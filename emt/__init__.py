@@ -28,6 +28,7 @@ from .yield_locus import (ChiResult, LocusResult, chi, first_yield_elastic, omeg
                           triaxial_critical_angle, locus)
 
 from .assembly import AffineAssembly, AssemblyResult, FirstYield
+from .paper_data import figure_data
 
 import types as _types
 
