@@ -1,0 +1,221 @@
+"""Speed against accuracy: the convergence study of the DEM yield point (``make study``).
+
+Each triaxial product of a study is one setting of the numerical knobs around a
+baseline: the target inertial number ``I``, the scene size ``N``, the time-step
+safety factor ``dt_safety``, the recording interval ``record_strain`` and the
+contact ``model``. For each product the yield point q/p (paper's q at the q_T
+plateau, :func:`postprocess.loci.run_row`) and its cost (wall-clock seconds of the
+shear stage, and particle-steps) are tabulated; for each knob the deviation from
+the converged value (the most accurate setting of that knob, all else at the
+baseline) is given with an error bar, and the settings that no other beats in both
+cost and accuracy form the Pareto front.
+
+Usage::
+
+    python -m postprocess.study [--runs runs/study] [--out docs/study] [--tol 0.02]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from .loci import run_row
+from .runs import find_triaxial, load_triaxial
+
+#: knobs of the study and which end of each is the accurate one
+KNOBS = {
+    "inertial_number": "min",   # slower is more quasi-static
+    "N": "max",                 # more spheres, fewer wall effects
+    "dt_safety": "min",         # smaller steps integrate better
+    "record_strain": "min",     # denser records locate the plateau better
+    "model": None,              # no order: compared, not converged
+}
+#: the keys that define one setting (plus P, packing and seed)
+SETTING_KEYS = ("P", "packing", "seed") + tuple(KNOBS)
+
+
+def _num(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
+
+
+def collect(paths, log=None):
+    """One record per triaxial product: its setting, yield q/p with standard error and cost.
+
+    Returns
+    -------
+    list of dict
+        Keys: the :data:`SETTING_KEYS`, ``q_over_p``, ``q_over_p_err``, ``status``,
+        ``wall_s`` (shear-stage wall time [s], NaN if not recorded), ``steps``
+        (shear-stage time steps), ``particle_steps``, ``path``.
+    """
+    out = []
+    for path in paths:
+        try:
+            c = load_triaxial(path)
+        except Exception as e:  # noqa: BLE001 - one unreadable run must not stop the study
+            if log:
+                log(f"study: skipping {path}: {e}")
+            continue
+        row = run_row(c)
+        prm, summ = c.parameters, _summary(path)
+        rec = {k: _num(prm.get(k)) for k in SETTING_KEYS}
+        rec["path"] = path
+        rec["status"] = row["status"]
+        qp = row["q_Pa"] / row["p_Pa"] if row["p_Pa"] else np.nan
+        rel = np.hypot(row["q_err_Pa"] / row["q_Pa"], row["p_err_Pa"] / row["p_Pa"]) if row["p_Pa"] else np.nan
+        rec["q_over_p"], rec["q_over_p_err"] = float(qp), float(abs(qp) * rel)
+        rec["wall_s"] = float(summ.get("shear_wall_time_s", summ.get("wall_time_s", np.nan)))
+        steps = summ.get("shear_steps", c.step[-1] - c.step[0] if len(c.step) else np.nan)
+        rec["steps"] = float(steps)
+        rec["particle_steps"] = float(steps) * float(rec["N"]) if rec["N"] == rec["N"] else np.nan
+        out.append(rec)
+    return out
+
+
+def _summary(path):
+    from .h5md import Product
+    with Product(path) as run:
+        return run.summary
+
+
+def convergence(records, knob, baseline, tol=0.02):
+    """Deviation of q/p from the converged value as one knob varies, others at baseline.
+
+    Parameters
+    ----------
+    records : list of dict
+        From :func:`collect`.
+    knob : str
+        A key of :data:`KNOBS`.
+    baseline : dict
+        The baseline values of the other knobs (and ``P``, ``packing``).
+    tol : float
+        Accuracy target (relative) used to mark the settings within it.
+
+    Returns
+    -------
+    list of dict
+        Per value of the knob (sorted, accurate end last for ordered knobs): ``value``,
+        ``q_over_p`` (seed mean), ``err`` (SD/√n over seeds, or the run's own standard
+        error for one seed), ``n``, ``wall_s`` (mean), ``deviation`` (relative to the
+        reference), ``deviation_err``, ``within_tol``, ``reference`` (bool).
+    """
+    if knob not in KNOBS:
+        raise ValueError(f"knob={knob!r} unknown; allowed: {sorted(KNOBS)}")
+    fixed = {k: v for k, v in baseline.items() if k != knob}
+    sel = [r for r in records if r["status"] == "ok"
+           and all(_same(r.get(k), v) for k, v in fixed.items())]
+    groups = {}
+    for r in sel:
+        groups.setdefault(r[knob], []).append(r)
+    if not groups:
+        return []
+    rows = []
+    for value, g in groups.items():
+        v = np.array([r["q_over_p"] for r in g])
+        err = float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float(g[0]["q_over_p_err"])
+        rows.append({"value": value, "q_over_p": float(v.mean()), "err": err, "n": len(v),
+                     "wall_s": float(np.nanmean([r["wall_s"] for r in g])),
+                     "particle_steps": float(np.nanmean([r["particle_steps"] for r in g]))})
+    order = KNOBS[knob]
+    if order is None:
+        rows.sort(key=lambda r: str(r["value"]))
+        ref = next((r for r in rows if _same(r["value"], baseline.get(knob))), rows[0])
+    else:
+        rows.sort(key=lambda r: r["value"], reverse=(order == "min"))
+        ref = rows[-1]  # the accurate end
+    for r in rows:
+        r["reference"] = r is ref
+        r["deviation"] = (r["q_over_p"] - ref["q_over_p"]) / ref["q_over_p"]
+        r["deviation_err"] = (0.0 if r is ref else
+                              float(np.hypot(r["err"], ref["err"]) / abs(ref["q_over_p"])))
+        r["within_tol"] = bool(abs(r["deviation"]) <= tol)
+    return rows
+
+
+def _same(a, b):
+    if isinstance(a, float) and isinstance(b, (int, float)):
+        return np.isclose(a, float(b), rtol=1e-9)
+    return a == b
+
+
+def pareto_front(points):
+    """Indices of the points not beaten in both cost and error.
+
+    Parameters
+    ----------
+    points : sequence of (cost, error)
+        Lower is better for both.
+
+    Returns
+    -------
+    list of int
+        Indices on the front, sorted by cost.
+    """
+    pts = [(float(c), float(e), i) for i, (c, e) in enumerate(points)
+           if np.isfinite(c) and np.isfinite(e)]
+    pts.sort()
+    front, best = [], np.inf
+    for c, e, i in pts:
+        if e < best:
+            front.append(i)
+            best = e
+    return front
+
+
+def cheapest_within(rows, tol):
+    """The cheapest row of :func:`convergence` whose |deviation| + its error bar ≤ tol."""
+    ok = [r for r in rows if abs(r["deviation"]) + r["deviation_err"] <= tol]
+    return min(ok, key=lambda r: r["wall_s"] if np.isfinite(r["wall_s"]) else r["particle_steps"],
+               default=None)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.study", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", default=os.path.join("runs", "study"), help="directory of study products")
+    ap.add_argument("--out", default=os.path.join("docs", "study"), help="output prefix directory")
+    ap.add_argument("--tol", type=float, default=0.02, help="relative accuracy target (default 0.02)")
+    ap.add_argument("--baseline", default="{}", help="JSON of baseline knob values")
+    a = ap.parse_args(argv)
+    if not 0 < a.tol < 1:
+        ap.error(f"--tol={a.tol}: allowed 0 < tol < 1")
+    paths = find_triaxial(a.runs)
+    if not paths:
+        print(f"study: no triaxial products under {a.runs}; run `make study` first", file=sys.stderr)
+        return 1
+    recs = collect(paths, log=lambda m: print(m, file=sys.stderr))
+    base = json.loads(a.baseline)
+    os.makedirs(a.out, exist_ok=True)
+    result = {"tol": a.tol, "records": recs, "knobs": {}}
+    for P in sorted({r["P"] for r in recs}):
+        for knob in KNOBS:
+            b = dict(base, P=P)
+            rows = convergence(recs, knob, b, tol=a.tol)
+            if len(rows) < 2:
+                continue
+            result["knobs"][f"{knob}@{P / 1e3:g}kPa"] = rows
+            print(f"\n{knob} at P = {P / 1e3:g} kPa (reference: the most accurate setting)")
+            print(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'wall s':>8}")
+            for r in rows:
+                print(f"{str(r['value']):>10} {r['n']:>2} {r['q_over_p']:8.4f} {r['err']:7.4f} "
+                      f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f}"
+                      + ("  ref" if r["reference"] else ""))
+            best = cheapest_within(rows, a.tol)
+            if best is not None and KNOBS[knob] is not None:
+                print(f"cheapest within {100 * a.tol:g} %: {knob} = {best['value']}")
+    tmp = os.path.join(a.out, "study.json.part")
+    with open(tmp, "w") as fh:
+        json.dump(result, fh, indent=1, default=float)
+    os.replace(tmp, os.path.join(a.out, "study.json"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

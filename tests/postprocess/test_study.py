@@ -1,0 +1,76 @@
+"""Convergence-study analysis: Pareto front vs a naive definition, convergence tables."""
+import numpy as np
+import pytest
+
+from postprocess.study import cheapest_within, convergence, pareto_front
+
+
+def _naive_front(points):
+    keep = []
+    for i, (c, e) in enumerate(points):
+        dominated = any((c2 <= c and e2 <= e) and (c2 < c or e2 < e) for j, (c2, e2) in enumerate(points) if j != i)
+        if not dominated:
+            keep.append(i)
+    return sorted(keep, key=lambda i: points[i][0])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pareto_front_matches_naive(seed):
+    rng = np.random.default_rng(seed)
+    pts = [tuple(x) for x in rng.random((40, 2))]
+    assert pareto_front(pts) == _naive_front(pts)
+
+
+def test_pareto_front_ignores_nan():
+    pts = [(1.0, 0.5), (np.nan, 0.0), (2.0, 0.1), (3.0, 0.2)]
+    assert pareto_front(pts) == [0, 2]
+
+
+def _records(law, values, seeds=(1, 2, 3), noise=0.0, knob="inertial_number"):
+    """Synthetic study records: q/p = law(value) (+ seed noise), cost ∝ 1/value."""
+    rng = np.random.default_rng(0)
+    recs = []
+    for v in values:
+        for s in seeds:
+            recs.append({"P": 8e5, "packing": "aniso", "seed": s, "N": 2000, "inertial_number": 1e-3,
+                         "dt_safety": 0.5, "record_strain": 1e-3, "model": "hertz", knob: v,
+                         "q_over_p": law(v) + noise * rng.standard_normal(), "q_over_p_err": 0.001,
+                         "status": "ok", "wall_s": 1.0 / v, "particle_steps": 2000 / v})
+    return recs
+
+
+def test_convergence_inertial_number_power_law():
+    """q/p = 0.3 (1 + 2 I^0.5): deviations from the I = 1e-4 reference follow the law."""
+    law = lambda I: 0.3 * (1 + 2 * np.sqrt(I))  # noqa: E731
+    Is = [1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
+    rows = convergence(_records(law, Is), "inertial_number", {"P": 8e5, "N": 2000, "dt_safety": 0.5,
+                                                              "record_strain": 1e-3, "model": "hertz"})
+    assert [r["value"] for r in rows] == Is  # accurate end last
+    assert rows[-1]["reference"] and rows[-1]["deviation"] == 0
+    for r in rows:
+        assert r["deviation"] == pytest.approx(law(r["value"]) / law(1e-4) - 1, rel=1e-12)
+        assert r["n"] == 3
+    best = cheapest_within(rows, tol=0.05)
+    # |dev| = 2 (sqrt(I) - 0.01) / 1.02 <= 0.05 - err  ->  I = 1e-3 is the cheapest
+    assert best["value"] == 1e-3
+
+
+def test_convergence_error_bars_from_seed_scatter():
+    rows = convergence(_records(lambda v: 0.3, [1000, 2000], noise=0.01, knob="N"), "N",
+                       {"P": 8e5, "inertial_number": 1e-3})
+    assert [r["value"] for r in rows] == [1000, 2000]  # larger N is the reference
+    assert all(r["err"] > 0 for r in rows)
+    assert rows[0]["deviation_err"] > 0
+
+
+def test_convergence_excludes_failed_runs_and_other_baselines():
+    recs = _records(lambda v: 0.3, [1e-3, 1e-4])
+    recs[0]["status"] = "not_reached"
+    recs[1]["dt_safety"] = 0.9  # not at the baseline: excluded
+    rows = convergence(recs, "inertial_number", {"dt_safety": 0.5})
+    assert [r["n"] for r in rows] == [1, 3]
+
+
+def test_convergence_unknown_knob():
+    with pytest.raises(ValueError, match="knob='dt'"):
+        convergence([], "dt", {})
