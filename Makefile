@@ -73,6 +73,29 @@ test-fast: $(SETUP) ## run the tests not marked yade or slow
 # --- end triaxial ---
 
 # --- loci and figures (issue 6) ---
+##   LINES    file lines of TABLE for `make batch`, yade-batch syntax 3,5-7   (default all)
+LINES   ?=
+LOCI    := results/loci.h5
+FIGDIR  := figures
+
+.PHONY: loci figures paper batch plateau-bench
+loci: $(SETUP) ## yield-locus table results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, MC fits)
+	$(PY) -m postprocess.loci --runs runs --out $(basename $(LOCI))
+
+figures: $(SETUP) ## every figure of the paper from the existing runs into figures/ (missing inputs: skipped with a message)
+	@$(PY) -m postprocess.loci --runs runs --out $(basename $(LOCI)) \
+	  || echo "figures: no loci table (no finished triaxial product): fig8 and fig_dem_vs_emt will be skipped"
+	$(PY) -m postprocess.figures.all --outdir $(FIGDIR)
+
+paper: $(SETUP) ## run what is missing of the Fig. 8 sweep (yade_scripts/tables/fig8.table), then make the figures
+	$(MAKE) batch TABLE=yade_scripts/tables/fig8.table
+	$(MAKE) figures
+
+batch: $(SETUP) ## run TABLE line by line through `make triaxial` (finished lines skipped); LINES=3,5-7 for a subset
+	$(PY) -m yade_scripts.batch $(TABLE) --make "$(MAKE)" $(if $(LINES),--lines $(LINES))
+
+plateau-bench: $(SETUP) ## print the comparison of the q_T plateau detectors (docs/plateau.md)
+	$(PY) benchmarks/plateau_methods.py
 # --- end loci ---
 
 # --- study (issue 7) ---

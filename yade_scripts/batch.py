@@ -193,6 +193,14 @@ def run_table(path, lines=None, dry_run=False, make="make", makefile="Makefile",
     return results
 
 
+def make_dry_run(makeflags=None):
+    """True under ``make -n``: the recipe runs (it calls $(MAKE)) but must only print."""
+    flags = os.environ.get("MAKEFLAGS", "") if makeflags is None else makeflags
+    first = flags.split()[0] if flags.split() else ""
+    # GNU make puts the single-letter flags first ("n", "-n", "ns -j2 ..."), without '='
+    return "=" not in first and not first.startswith("--") and "n" in first.lstrip("-")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m yade_scripts.batch", description=__doc__.splitlines()[0])
     ap.add_argument("table", help="yade-batch table (e.g. yade_scripts/tables/fig8.table)")
@@ -201,6 +209,7 @@ def main(argv=None):
     ap.add_argument("--make", default=os.environ.get("MAKE", "make"), help="make program")
     ap.add_argument("--manifest", help="JSON of the results (default runs/batch/<table>.json)")
     a = ap.parse_args(argv)
+    a.dry_run = a.dry_run or make_dry_run()
     stem = os.path.splitext(os.path.basename(a.table))[0]
     manifest = a.manifest or os.path.join("runs", "batch", stem + ".json")
     try:

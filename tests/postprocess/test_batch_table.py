@@ -171,3 +171,11 @@ def test_same_values_as_yade_read_params_from_table(tmp_path):
         mine = T.evaluate(T.TableParamReader(path).paramDict()[ln], defaults)
         for k in ("P", "packing", "N", "model"):
             assert getattr(yt, k) == mine[k], (ln, k)
+
+
+def test_make_dry_run_flags():
+    assert B.make_dry_run("n -- TABLE=x")
+    assert B.make_dry_run(" -n")
+    assert not B.make_dry_run("")
+    assert not B.make_dry_run(" -- TABLE=yade_scripts/tables/fig8.table")
+    assert not B.make_dry_run("s -j2")
