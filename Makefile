@@ -88,8 +88,8 @@ figures: $(SETUP) ## every figure of the paper from the existing runs into figur
 	$(PY) -m postprocess.figures.all --outdir $(FIGDIR)
 
 paper: $(SETUP) ## run what is missing of the Fig. 8 sweep (yade_scripts/tables/fig8.table), then make the figures
-	$(MAKE) batch TABLE=yade_scripts/tables/fig8.table
-	$(MAKE) figures
+	@# figures from whatever finished even if a job failed; the batch's failure is still the exit status
+	@$(MAKE) batch TABLE=yade_scripts/tables/fig8.table; status=$$?; $(MAKE) figures; exit $$status
 
 batch: $(SETUP) ## run TABLE line by line through `make triaxial` (finished lines skipped); LINES=3,5-7 for a subset
 	$(PY) -m yade_scripts.batch $(TABLE) --make "$(MAKE)" $(if $(LINES),--lines $(LINES))
