@@ -1,0 +1,122 @@
+"""Accuracy vs cost of the EMT numerics; writes docs/figures/emt_accuracy_cost.png (and .pdf).
+
+    make emt-accuracy     # or: PYTHONPATH=. /usr/bin/python3 benchmarks/emt_accuracy_cost.py
+
+(a) Gauss–Legendre quadrature in cosθ: relative error of ω(ε = 0.2) against the exact
+    moments (emt.omega_exact) and of the consolidation ratio γ̂/Δ̂ (Eq. 9) against a
+    512-node reference, vs wall time, for n = 2 … 64 nodes.
+(b) Affine-assembly solver (ε = 0.2, p = 800 kPa, secant law): relative error of the
+    first-yield q/p against ω, and of q/p at the end of the path (γ̃ = 2× the elastic
+    first-yield increment, after progressive sliding) against a reference run
+    (256 orientations, 1600 triaxial steps), vs wall time, varying the orientation
+    nodes (200 steps) and the load increments (64 nodes).
+Also prints the numbers as a table.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+
+import numpy as np
+
+
+def timed(fn, repeat=3):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def quadrature_study(eps=0.2):
+    import emt
+    from emt import consolidation as C
+
+    Y = importlib.import_module("emt.yield_locus")
+    ref_w = Y.omega_exact(eps)
+    ref_r = C.elastic_ratio(eps, 0.2, n=512)
+    rows = []
+    for n in (2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64):
+        tw, w = timed(lambda: [emt.omega(eps, n=n) for _ in range(50)])
+        tr, r = timed(lambda: C.elastic_ratio(eps, 0.2, n=n), repeat=2)
+        rows.append((n, abs(w[0] - ref_w) / ref_w, tw / 50, abs(r - ref_r) / ref_r, tr))
+    return rows
+
+
+def assembly_study(eps=0.2, p=8e5):
+    import emt
+
+    sp = emt.Specimen.make(eps=eps)
+    w = emt.omega(eps)
+    G_y, _, _ = emt.first_yield_elastic(p, sp)
+    g_c = float(emt.consolidate(p, sp).gamma[0])
+    gmax = 2.0 * (G_y - g_c)
+    run = lambda n, steps: emt.AffineAssembly(sp, n_theta=n).compute(p, gamma_t_max=gmax, n_consolidation=10,
+                                                                     n_triaxial=steps)
+    ref = run(256, 1600)
+    ref_end = ref.q[-1] / ref.p[-1]
+    out = {"nodes": [], "steps": []}
+    for n in (8, 16, 32, 64, 128):
+        t, r = timed(lambda: run(n, 200), repeat=3)
+        out["nodes"].append((n, abs(r.first_yield().ratio - w) / w, abs(r.q[-1] / r.p[-1] - ref_end) / ref_end, t))
+    for steps in (25, 50, 100, 200, 400, 800):
+        t, r = timed(lambda: run(64, steps), repeat=3)
+        out["steps"].append((steps, abs(r.first_yield().ratio - w) / w, abs(r.q[-1] / r.p[-1] - ref_end) / ref_end, t))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="docs/figures/emt_accuracy_cost", help="output prefix (.png and .pdf)")
+    a = ap.parse_args(argv)
+    from postprocess.figures import style
+
+    q = quadrature_study()
+    s = assembly_study()
+    print("quadrature (eps = 0.2): n, rel. error omega, time omega [s], rel. error gamma/Delta, time Eq. 9 root [s]")
+    for row in q:
+        print("  %3d  %.2e  %.2e  %.2e  %.2e" % row)
+    for key, name in (("nodes", "orientation nodes (200 steps)"), ("steps", "triaxial steps (64 nodes)")):
+        print(f"assembly vs {name}: value, rel. error first-yield q/p vs omega, rel. error final q/p vs reference, time [s]")
+        for row in s[key]:
+            print("  %4d  %.2e  %.2e  %.3f" % row)
+
+    floor = 1e-17  # exact zeros drawn at the floor
+    fig, axes = style.figure(width=style.DOUBLE_WIDTH, aspect=0.34, ncols=3)
+    n, ew, tw, er, tr = (np.array(c) for c in zip(*q))
+    panels = [
+        (axes[0], n, [(ew, "o-", "ω(ε=0.2) vs exact moments"), (er, "s-", "γ̂/Δ̂ (Eq. 9 root) vs 512 nodes")],
+         [(tw, "ω"), (tr, "Eq. 9 root")], "Gauss–Legendre nodes in cos θ", "(a) quadrature", "time per call [s]"),
+    ]
+    for key, xl, title in (("nodes", "orientation nodes (200 triaxial steps)", "(b) assembly: orientations"),
+                           ("steps", "triaxial load steps (64 nodes)", "(c) assembly: load increments")):
+        v, e1, e2, t = (np.array(c) for c in zip(*s[key]))
+        panels.append((axes[len(panels)], v, [(e1, "o-", "first-yield q/p vs ω"),
+                                              (e2, "s-", "final q/p vs reference run")],
+                       [(t, "path")], xl, title, "time per path [s]"))
+    for ax, x, errs, times, xl, title, tl in panels:
+        for e, fmt, lab in errs:
+            ax.loglog(x, np.maximum(e, floor), fmt, label=lab)
+        ax.set_xlabel(xl)
+        ax.set_ylabel("relative error")
+        ax.set_title(title)
+        tax = ax.twinx()
+        for t, lab in times:
+            tax.loglog(x, t, ":", color="0.45", marker="x", ms=3, label=f"time ({lab})")
+        tax.set_ylabel(tl, color="0.45")
+        tax.tick_params(axis="y", colors="0.45")
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = tax.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, loc="best", fontsize=5)
+    axes[0].axhline(1e-10, color="0.6", lw=0.6, ls="--")
+    fig.tight_layout()
+    style.save(fig, a.out, formats=("png", "pdf"), close=True)
+    print(f"wrote {a.out}.png, {a.out}.pdf")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
