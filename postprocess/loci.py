@@ -26,11 +26,11 @@ import datetime as _dt
 import json
 import os
 import sys
-import tempfile
 
 import numpy as np
 
 from . import schema
+from .atomic import atomic_write
 from .plateau import DEFAULT_METHOD, METHODS, PlateauNotReached, detect_plateau, peak_yield, sliding_yield
 from .runs import GROUP_KEYS, RUNS_DIR, TRIAXIAL_GLOB, find_triaxial, load_triaxial
 
@@ -263,19 +263,7 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
             "fits": _columns(fits, schema.LOCI_FITS)}
 
 
-def _atomic(path, writer, suffix):
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=d)
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+
 
 
 def write_hdf5(tables, path, meta=None):
@@ -305,7 +293,7 @@ def write_hdf5(tables, path, meta=None):
                         d = g.create_dataset(c.name, data=data)
                     d.attrs["unit"] = c.unit
                     d.attrs["description"] = c.description
-    return _atomic(path, w, ".h5")
+    return atomic_write(path, w, ".h5")
 
 
 def read_hdf5(path):
@@ -366,7 +354,7 @@ def write_csv(tables, stem):
                 wr.writerow([c.name for c in spec])
                 for i in range(n):
                     wr.writerow([_fmt(cols[c.name][i], c.dtype) for c in spec])
-        paths.append(_atomic(f"{stem}_{tname}.csv", w, ".csv"))
+        paths.append(atomic_write(f"{stem}_{tname}.csv", w, ".csv"))
     return paths
 
 

@@ -23,6 +23,7 @@ import sys
 
 import numpy as np
 
+from .atomic import atomic_write
 from .loci import run_row
 from .runs import find_triaxial, load_triaxial
 
@@ -210,10 +211,10 @@ def main(argv=None):
             best = cheapest_within(rows, a.tol)
             if best is not None and KNOBS[knob] is not None:
                 print(f"cheapest within {100 * a.tol:g} %: {knob} = {best['value']}")
-    tmp = os.path.join(a.out, "study.json.part")
-    with open(tmp, "w") as fh:
-        json.dump(result, fh, indent=1, default=float)
-    os.replace(tmp, os.path.join(a.out, "study.json"))
+    def dump(tmp):
+        with open(tmp, "w") as fh:
+            json.dump(result, fh, indent=1, default=float)
+    atomic_write(os.path.join(a.out, "study.json"), dump)
     return 0
 
 

@@ -178,9 +178,10 @@ def test_emt_imports_without_yade_h5py_matplotlib():
         "            raise ImportError('blocked: ' + name)\n"
         "sys.meta_path.insert(0, Block())\n"
         f"sys.path = [p for p in sys.path if 'yade' not in p]; sys.path.insert(0, {ROOT!r})\n"
-        "import emt, emt.__main__\n"
+        "import emt, emt.cli\n"
+        "assert emt.cli.main(['omega', '--eps', '0.2', '--json']) in (0, None)\n"
         "print('ok', sorted(m for m in sys.modules if m.split('.')[0] in ('yade','h5py','matplotlib')))\n"
     )
     out = subprocess.run([sys.executable, "-c", blocker], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok []"
+    assert out.stdout.strip().endswith("ok []"), out.stdout

@@ -15,9 +15,10 @@ deviator), ``p`` = −tr σ/3; stresses are plotted in kPa (SI inside files).
 from __future__ import annotations
 
 import os
-import tempfile
 
 import matplotlib
+
+from ..atomic import atomic_write
 
 # Agg before pyplot is imported anywhere: no display on the lab machines, and the
 # raster output must not depend on a GUI backend.
@@ -144,15 +145,8 @@ def save(fig, prefix, formats=("pdf", "png"), close=False):
     written = []
     for ext in formats:
         final = f"{prefix}.{ext}"
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-" + os.path.basename(prefix), suffix="." + ext, dir=out_dir)
-        os.close(fd)
-        try:
-            fig.savefig(tmp, format=ext, metadata=METADATA.get(ext))
-            os.replace(tmp, final)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(final, lambda tmp, ext=ext: fig.savefig(tmp, format=ext, metadata=METADATA.get(ext)),
+                     suffix="." + ext)
         written.append(final)
     if close:
         import matplotlib.pyplot as plt
