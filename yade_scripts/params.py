@@ -30,7 +30,7 @@ RANGES = {
 #: smallest box edge in mean particle diameters (wall layering dominates below it)
 MIN_BOX_DIAMETERS = 4.0
 #: solid fraction below which the spheres are too few for their box
-MIN_SOLID_FRACTION = 0.30
+MIN_SOLID_FRACTION = 0.20
 
 
 class ParameterError(ValueError):

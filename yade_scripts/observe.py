@@ -1,0 +1,345 @@
+"""What the compression and triaxial stages record: walls, contact arrays, observables.
+
+Two layers:
+
+* :func:`observables` — **pure numpy**: arrays in (sphere centres and radii, wall faces
+  and forces, contact arrays), the schema's observables out. Tested without YADE.
+* :class:`Walls`, :func:`extract` — the YADE side: find the six walls, and pull the
+  contact forces out of ``O.interactions`` in one Python pass (the only per-contact
+  Python loop of a record; its cost is what ``benchmarks/bench_triaxial.py`` measures).
+
+Contacts with walls (docs/dem.md, "Recording"):
+
+* excluded from the fabric, the coordination and the sliding fraction (particle
+  contacts only);
+* **included** in the Love–Weber sum as the boundary term, with the branch vector from
+  the sphere centre to the contact point. With that term the contact stress equals the
+  wall stress in static equilibrium (``postprocess.partition``); the walls are
+  frictionless, so their contacts add to ``stress_normal`` only.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from postprocess import conventions as C
+from postprocess import measures
+from postprocess.partition import partition
+
+#: |F_t| ≥ (1 − SLIDE_TOL) μ F_n counts as sliding (schema: sliding_fraction)
+SLIDE_TOL = 1e-6
+AXES = "xyz"
+
+
+# ------------------------------------------------------------------------------------------
+# pure part
+# ------------------------------------------------------------------------------------------
+def wall_stress(faces, wall_forces):
+    """Cauchy stress from the wall forces [Pa], tension-positive (as TriaxialStressController).
+
+    Parameters
+    ----------
+    faces : ndarray (3, 2)
+        Inner-face positions (lo, hi) of the walls per axis [m].
+    wall_forces : ndarray (3, 2, 3)
+        Force the particles exert on each wall [N], indexed ``[axis, side]``.
+
+    Returns
+    -------
+    ndarray (3, 3)
+        ``σ_ij`` = mean over the two walls normal to ``j`` of (force on the particles)_i / area;
+        diagonal = −(outward push)/area, negative in compression. Off-diagonal terms carry
+        wall friction (zero for frictionless walls).
+    """
+    faces = np.asarray(faces, float)
+    F = np.asarray(wall_forces, float)
+    L = faces[:, 1] - faces[:, 0]
+    area = np.array([L[1] * L[2], L[0] * L[2], L[0] * L[1]])
+    s = np.zeros((3, 3))
+    for j in range(3):
+        # the lo wall's outward normal is −e_j: traction on the packing = −F_lo (reaction);
+        # σ·n = t  ⇒  σ_ij = (F_lo)_i / A  on the lo face, −(F_hi)_i / A on the hi face
+        s[:, j] = 0.5 * (F[j, 0] - F[j, 1]) / area[j]
+    return s
+
+
+def observables(pos, radius, faces, wall_forces, pp, wall, mu, L0=None):
+    """The schema observables of one state, computed from arrays (no YADE).
+
+    Parameters
+    ----------
+    pos : ndarray (N, 3)
+        Sphere centres [m].
+    radius : ndarray (N,)
+        Radii [m].
+    faces : ndarray (3, 2)
+        Wall inner faces [m].
+    wall_forces : ndarray (3, 2, 3)
+        Forces on the walls [N].
+    pp : dict
+        Particle–particle contacts: ``i``, ``j`` (indices into ``pos``), ``fn``, ``fs``
+        (YADE's ``phys.normalForce`` / ``shearForce``: force on ``j``, (M, 3) [N]).
+    wall : dict
+        Particle–wall contacts: ``i`` (sphere index), ``axis``, ``side`` (0 = lo, 1 = hi),
+        ``fn``, ``fs`` (force on the sphere, (K, 3) [N]).
+    mu : float
+        Interparticle friction coefficient (for the sliding fraction).
+    L0 : ndarray (3,), optional
+        Box edges at the start of the stage [m], for the strain.
+
+    Returns
+    -------
+    dict
+        Observable name -> value, as in :data:`postprocess.schema.OBSERVABLES` (all but
+        ``unbalanced_force``, ``kinetic_energy``, ``inertial_number``, ``dt``, which need
+        the simulation).
+    """
+    pos = np.asarray(pos, float)
+    radius = np.asarray(radius, float)
+    faces = np.asarray(faces, float)
+    n = len(pos)
+    L = faces[:, 1] - faces[:, 0]
+    V = float(np.prod(L))
+    out = {"box_size": L}
+    sig_w = wall_stress(faces, wall_forces)
+    out["stress"] = sig_w
+    out["mean_pressure"] = float(C.mean_pressure(sig_w))
+    if L0 is not None:
+        out["strain"] = np.log(L / np.asarray(L0, float))
+    out["solid_fraction"] = float(4.0 / 3.0 * np.pi * np.sum(radius ** 3) / V)
+
+    # particle-particle: force on i is -(fn + fs), branch i -> j
+    i, j = np.asarray(pp["i"], int), np.asarray(pp["j"], int)
+    branch = pos[j] - pos[i]
+    # wall contacts: force on the sphere is +(fn + fs) (YADE id1 = wall), branch centre -> contact
+    wi = np.asarray(wall["i"], int)
+    wax = np.asarray(wall["axis"], int)
+    wside = np.asarray(wall["side"], int)
+    b_w = np.zeros((len(wi), 3))
+    if len(wi):
+        face = faces[wax, wside]
+        h = np.abs(face - pos[wi, wax])                 # centre-to-face distance = r − δ
+        delta = radius[wi] - h
+        # contact point at the middle of the overlap, towards the wall
+        b_w[np.arange(len(wi)), wax] = np.where(wside == 1, 1.0, -1.0) * (h + 0.5 * delta)
+    fn_a = np.vstack([-np.asarray(pp["fn"], float).reshape(-1, 3), np.asarray(wall["fn"], float).reshape(-1, 3)])
+    fs_a = np.vstack([-np.asarray(pp["fs"], float).reshape(-1, 3), np.asarray(wall["fs"], float).reshape(-1, 3)])
+    sig, sn, st = partition(fn_a, fs_a, np.vstack([branch, b_w]), V)
+    out["stress_contact"], out["stress_normal"], out["stress_tangential"] = sig, sn, st
+
+    pairs = np.stack([i, j], axis=1)
+    out["coordination"] = measures.coordination(pairs, n)
+    out["coordination_nonrattler"] = measures.coordination(pairs, n, remove_rattlers=True, min_contacts=2)
+    A = measures.fabric_tensor(branch) if len(branch) else np.eye(3) / 3.0
+    out["fabric"] = A
+    out["fabric_eps"] = float(measures.fabric_eps(A))
+    fnm = np.linalg.norm(np.asarray(pp["fn"], float).reshape(-1, 3), axis=1)
+    fsm = np.linalg.norm(np.asarray(pp["fs"], float).reshape(-1, 3), axis=1)
+    loaded = fnm > 0
+    out["sliding_fraction"] = (float(np.mean(fsm[loaded] >= (1.0 - SLIDE_TOL) * mu * fnm[loaded]))
+                               if loaded.any() else 0.0)
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# YADE part
+# ------------------------------------------------------------------------------------------
+class Walls:
+    """The six axis-aligned box walls of a scene.
+
+    Attributes
+    ----------
+    ids : ndarray (3, 2) int
+        Body id of the wall ``[axis, side]`` (side 0 = lo, 1 = hi).
+    half_thickness : ndarray (3, 2)
+        Half thickness of each wall along its normal [m].
+    """
+
+    def __init__(self, ids, half_thickness):
+        self.ids = np.asarray(ids, int)
+        self.half_thickness = np.asarray(half_thickness, float)
+        self.lookup = {int(self.ids[a, s]): (a, s) for a in range(3) for s in range(2)}
+
+    @classmethod
+    def detect(cls, O):
+        """Find the walls: the ``Box`` bodies, each thin along its normal axis.
+
+        Raises
+        ------
+        RuntimeError
+            If the scene does not have exactly two boxes per axis.
+        """
+        boxes = [b for b in O.bodies if b is not None and b.shape.__class__.__name__ == "Box"]
+        found = {a: [] for a in range(3)}
+        for b in boxes:
+            ext = np.array(b.shape.extents)
+            found[int(np.argmin(ext))].append(b)
+        if any(len(v) != 2 for v in found.values()) or len(boxes) != 6:
+            raise RuntimeError(f"expected 6 axis-aligned walls (2 per axis); found "
+                               f"{ {AXES[a]: len(v) for a, v in found.items()} }")
+        ids = np.zeros((3, 2), int)
+        ht = np.zeros((3, 2))
+        for a, (b0, b1) in found.items():
+            lo, hi = sorted((b0, b1), key=lambda b: b.state.pos[a])
+            ids[a] = lo.id, hi.id
+            ht[a] = lo.shape.extents[a], hi.shape.extents[a]
+        return cls(ids, ht)
+
+    def tsc_ids(self):
+        """Keyword arguments of TriaxialStressController naming the walls (x: left/right,
+        y: bottom/top, z: back/front — TSC's names, whatever the gravity axis)."""
+        i = self.ids
+        return dict(wall_left_id=int(i[0, 0]), wall_right_id=int(i[0, 1]),
+                    wall_bottom_id=int(i[1, 0]), wall_top_id=int(i[1, 1]),
+                    wall_back_id=int(i[2, 0]), wall_front_id=int(i[2, 1]))
+
+    def thickness(self):
+        """Wall thickness for TSC (it assumes one value for all walls) [m]."""
+        t = 2.0 * self.half_thickness
+        if np.ptp(t) > 1e-12 * max(1.0, t.max()):
+            raise RuntimeError(f"walls of unequal thickness {t.tolist()}: TriaxialStressController "
+                               f"assumes one thickness")
+        return float(t.mean())
+
+    def faces(self, O):
+        """Inner-face positions ``(3, 2)`` [m]."""
+        f = np.zeros((3, 2))
+        for a in range(3):
+            f[a, 0] = O.bodies[int(self.ids[a, 0])].state.pos[a] + self.half_thickness[a, 0]
+            f[a, 1] = O.bodies[int(self.ids[a, 1])].state.pos[a] - self.half_thickness[a, 1]
+        return f
+
+    def forces(self, O):
+        """Forces on the walls ``(3, 2, 3)`` [N] (current step's contact forces)."""
+        F = np.zeros((3, 2, 3))
+        for a in range(3):
+            for s in range(2):
+                v = O.forces.f(int(self.ids[a, s]), sync=True)
+                F[a, s] = v[0], v[1], v[2]
+        return F
+
+    def velocities(self, O):
+        """Normal velocities of the walls ``(3, 2)`` [m/s]."""
+        return np.array([[O.bodies[int(self.ids[a, s])].state.vel[a] for s in range(2)] for a in range(3)])
+
+
+class Spheres:
+    """Index map of the spheres: body id -> row of the position array."""
+
+    def __init__(self, O):
+        self.bodies = [b for b in O.bodies if b is not None and b.shape.__class__.__name__ == "Sphere"]
+        self.ids = np.array([b.id for b in self.bodies], int)
+        self.radius = np.array([b.shape.radius for b in self.bodies], float)
+        self.row = np.full(int(self.ids.max()) + 1 if len(self.ids) else 1, -1, int)
+        self.row[self.ids] = np.arange(len(self.ids))
+        self.volume = float(4.0 / 3.0 * np.pi * np.sum(self.radius ** 3))
+        self.mass = np.array([b.state.mass for b in self.bodies], float)
+
+    def positions(self):
+        out = []
+        ap = out.append
+        for b in self.bodies:
+            p = b.state.pos
+            ap((p[0], p[1], p[2]))
+        return np.array(out, float)
+
+    def velocities(self):
+        return np.array([(v[0], v[1], v[2]) for v in (b.state.vel for b in self.bodies)], float)
+
+
+def extract(O, walls, spheres):
+    """Contact arrays of the current state, in one pass over ``O.interactions``.
+
+    Returns
+    -------
+    pp, wall : dict, dict
+        As :func:`observables` expects (sphere rows, not body ids).
+    """
+    rows = []
+    ap = rows.append
+    for it in O.interactions:
+        if not it.isReal:
+            continue
+        p = it.phys
+        a = p.normalForce
+        s = p.shearForce
+        ap((it.id1, it.id2, a[0], a[1], a[2], s[0], s[1], s[2]))
+    arr = np.array(rows, float).reshape(-1, 8)
+    id1 = arr[:, 0].astype(int)
+    id2 = arr[:, 1].astype(int)
+    nmax = len(spheres.row)
+    r1 = np.where(id1 < nmax, spheres.row[np.minimum(id1, nmax - 1)], -1)
+    r2 = np.where(id2 < nmax, spheres.row[np.minimum(id2, nmax - 1)], -1)
+    is_pp = (r1 >= 0) & (r2 >= 0)
+    pp = {"i": r1[is_pp], "j": r2[is_pp], "fn": arr[is_pp, 2:5], "fs": arr[is_pp, 5:8]}
+    # wall contacts; YADE orders the box first (id1) when it has the lower id, but do not rely on it
+    w1 = ~is_pp & (r2 >= 0)   # id1 = wall: phys force is the force on id2 = sphere
+    w2 = ~is_pp & (r1 >= 0)   # id2 = wall: force on the sphere is minus the phys force
+    wid = np.concatenate([id1[w1], id2[w2]])
+    sph = np.concatenate([r2[w1], r1[w2]])
+    sign = np.concatenate([np.ones(w1.sum()), -np.ones(w2.sum())])[:, None]
+    fn = np.vstack([arr[w1, 2:5], arr[w2, 2:5]]) * sign
+    fs = np.vstack([arr[w1, 5:8], arr[w2, 5:8]]) * sign
+    ax_side = np.array([walls.lookup.get(int(w), (-1, -1)) for w in wid], int).reshape(-1, 2)
+    if len(ax_side) and (ax_side < 0).any():
+        raise RuntimeError("a contact with a body that is neither a sphere nor one of the six walls")
+    wall = {"i": sph, "axis": ax_side[:, 0], "side": ax_side[:, 1], "fn": fn, "fs": fs}
+    return pp, wall
+
+
+def strain_rate(O, walls, faces=None):
+    """Principal strain rates ``d ln L_i / dt`` of the box from the wall velocities [1/s]."""
+    f = walls.faces(O) if faces is None else faces
+    v = walls.velocities(O)
+    return (v[:, 1] - v[:, 0]) / (f[:, 1] - f[:, 0])
+
+
+def state(O, walls, spheres, L0, mu, with_contacts=True):
+    """Every schema observable of the current YADE state (see :func:`observables`).
+
+    Parameters
+    ----------
+    O : yade.Omega
+    walls : Walls
+    spheres : Spheres
+    L0 : ndarray (3,)
+        Box edges at the start of the stage [m].
+    mu : float
+        Interparticle friction coefficient now in force.
+    with_contacts : bool
+        False skips the contact extraction (cheap monitoring: wall stress, strain, φ).
+    """
+    from yade import utils
+
+    faces = walls.faces(O)
+    F = walls.forces(O)
+    pos = spheres.positions()
+    if with_contacts:
+        pp, wall = extract(O, walls, spheres)
+        out = observables(pos, spheres.radius, faces, F, pp, wall, mu, L0=L0)
+    else:
+        sig = wall_stress(faces, F)
+        L = faces[:, 1] - faces[:, 0]
+        out = {"stress": sig, "mean_pressure": float(C.mean_pressure(sig)), "box_size": L,
+               "strain": np.log(L / np.asarray(L0, float)),
+               "solid_fraction": spheres.volume / float(np.prod(L))}
+    out["unbalanced_force"] = float(utils.unbalancedForce())
+    out["kinetic_energy"] = float(utils.kineticEnergy())
+    out["dt"] = float(O.dt)
+    rate = strain_rate(O, walls, faces)
+    d = 2.0 * float(spheres.radius.mean())
+    rho = float(np.sum(spheres.mass) / spheres.volume)
+    p = out["mean_pressure"]
+    out["inertial_number"] = float(abs(rate[2]) * d * np.sqrt(rho / p)) if p > 0 else float("nan")
+    out["_faces"] = faces
+    out["_pos"] = pos
+    return out
+
+
+def append(writer, O, obs):
+    """Append one record of ``obs`` (names of the schema; ``_``-prefixed keys skipped) and flush."""
+    step, t = int(O.iter), float(O.time)
+    for k, v in obs.items():
+        if not k.startswith("_"):
+            writer.append(k, step, t, v)
+    writer.append("edges", step, t, obs["_faces"], group="box")
+    writer.flush()
