@@ -84,6 +84,31 @@ emt-test: | $(SETUP) ## EMT tests only (tests/emt, ~5 s)
 # --- end packings ---
 
 # --- triaxial (issue 5) ---
+# compress: settled packing -> φ ≈ 0.64 (docs/dem.md); triaxial: confine to P, shear at constant p.
+TRIAX       := $(MODEL_DIR)/triax_P$(P)_I$(I)
+DEM_CORE    := yade_scripts/stage.py yade_scripts/observe.py yade_scripts/params.py postprocess/partition.py
+.PHONY: compress triaxial triaxial-bench
+
+compress: $(MODEL_DIR)/compressed.h5 ## isotropic compression of the settled packing (φ, ε, Z, p recorded)
+
+$(MODEL_DIR)/compressed.h5: $(RUN)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
+	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --out $@
+
+$(TRIAX).h5: $(MODEL_DIR)/compressed.h5 yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)
+	$(PY) -m yade_scripts.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
+	  --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)")
+
+$(TRIAX).json: $(TRIAX).h5
+	@test -f $@ || { echo "$@ missing: remove $< and rerun" >&2; exit 1; }
+
+$(TRIAX).png: $(TRIAX).h5 postprocess/figures/fig_run.py
+	$(PY) -m postprocess.figures.fig_run $< --out $(TRIAX)
+
+triaxial: $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point
+	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5
+
+triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)
+	$(PY) benchmarks/bench_triaxial.py
 # --- end triaxial ---
 
 # --- loci and figures (issue 6) ---

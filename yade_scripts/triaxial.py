@@ -45,6 +45,19 @@ def product_name(P, I):
     return f"triax_P{units.kPa(P):g}_I{I:g}.h5"
 
 
+#: extra records at small strain, where q_T rises (tangential forces mobilise within ~1e-4)
+EARLY_STRAINS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4)
+
+
+def next_record_strain(eq, step):
+    """Deviatoric strain of the next record after one at ``eq``: the next of
+    :data:`EARLY_STRAINS` below ``step``, then ``eq + step``."""
+    for e in EARLY_STRAINS:
+        if e < step and e > eq * (1 + 1e-9) + 1e-12:
+            return e
+    return eq + step
+
+
 class Confine(Phase):
     name = "confine"
 
@@ -67,6 +80,8 @@ class Confine(Phase):
         self.err = float(np.max(np.abs(d - c.P)) / c.P)
         c.check_finite(sig)
         n = self.O.iter - self.start
+        if n % (10 * self.every) == 0:
+            c.check_energy()
         if n % (10 * self.every) == 0 and n >= c.confine_min_steps and self.err < c.confine_tol:
             from yade import utils
             ub = utils.unbalancedForce()
@@ -126,6 +141,8 @@ class Shear(Phase):
         if self.O.dt < c.dt_min:
             raise Instability(f"time step collapsed at step {self.O.iter}: dt = {self.O.dt:.3g} s < "
                               f"{c.dt_min:.3g} s (0.1 × the confined state's {c.dt_ref:.3g} s)")
+        if (self.O.iter // self.every) % 10 == 0:
+            c.check_energy()
         c.vtk_maybe(eq)
         if eq >= c.next_eq:
             c.record(eq)
@@ -202,7 +219,7 @@ class Context:
         observe.append(self.writer, self.O, obs)
         eq = float(C.deviatoric_strain(obs["strain"]))
         self.n_records += 1
-        self.next_eq = eq + self.record_strain
+        self.next_eq = next_record_strain(eq, self.record_strain)
         p = obs["mean_pressure"]
         self._add_curve(eq, obs["stress"], obs["stress_normal"], obs["stress_tangential"])
         self.last_qp = float(C.deviator_q(obs["stress"])) / p if p > 0 else float("nan")
@@ -229,7 +246,18 @@ class Context:
             self._add_curve(float(C.deviatoric_strain(eps[k])), sig[k], sn[k], st[k])
         self.n_records = len(sig)
         if len(sig):
-            self.next_eq = self.curves["eq"][-1] + self.record_strain
+            self.next_eq = next_record_strain(self.curves["eq"][-1], self.record_strain)
+
+    def check_energy(self):
+        """Kinetic-energy check between records (cheap: YADE sums it in C++)."""
+        from yade import utils
+        ke = float(utils.kineticEnergy())
+        faces = self.walls.faces(self.O)
+        V = float(np.prod(faces[:, 1] - faces[:, 0]))
+        if not np.isfinite(ke) or ke > self.ke_max * self.P * V:
+            raise Instability(f"kinetic energy exploded at step {self.O.iter}: E_kin = {ke:.3g} J > "
+                              f"{self.ke_max:g} × P V = {self.ke_max * self.P * V:.3g} J "
+                              f"(dt = {self.O.dt:.3g} s)")
 
     def check_record(self, obs):
         """Instability checks that need a full record (energy, unbalanced force)."""
@@ -292,7 +320,7 @@ def _install_vtk(O, prefix):
 def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety=0.5, damping=0.2,
                  record_strain=1e-3, max_strain=0.1, plateau_margin=0.01, control_every=10,
                  p_tol=0.05, vtk=(), checkpoint_seconds=180.0, progress_seconds=10.0, quiet=False,
-                 extra_parameters=None, validate=True, summary_json=None):
+                 extra_parameters=None, validate=True, summary_json=None, confined_checkpoint=None):
     """Confine to ``P`` and shear at constant mean pressure; return the product path.
 
     Parameters
@@ -326,6 +354,8 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         Deviatoric strains of the VTK snapshots.
     summary_json : str, optional
         JSON summary path (default: the product path with ``.json``).
+    confined_checkpoint : str, optional
+        Also save the confined state there (``.yade.gz``; the benchmark starts from it).
     """
     from yade_scripts.compress import input_checkpoint, input_parameters
     src = input_checkpoint(compressed)
@@ -423,6 +453,8 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
                            "phi": spheres.volume / float(np.prod(meta["L0"]))}
         phase = "shear"
         save("shear")
+        if confined_checkpoint:
+            S.save_atomic(O, confined_checkpoint)
     # -- shear --------------------------------------------------------------------------------
     ctx.L0 = np.asarray(meta["L0"], float)
     ctx.dt_ref = meta["dt_ref"]
@@ -438,7 +470,10 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         writer.flush()
         if ctx.vtk_pending and ctx.vtk_pending[0] <= 0.0:
             ctx.vtk_maybe(0.0)
+    t_shear, it_shear = time.time(), O.iter
     reasons["shear"] = runner.run(sh)
+    meta["shear_timing"] = {"steps": int(O.iter - it_shear), "seconds": time.time() - t_shear,
+                            "resumed": bool(resume)}
     S.tag_json(O, "lab_reasons", reasons)
     if not quiet:
         print(f"[triaxial:shear] {reasons['shear']}", file=sys.stderr, flush=True)
@@ -507,7 +542,11 @@ def _summary(ctx, meta, reasons, wall0):
          "p_dev_max_records": float(np.max(np.abs(dev_rec))),
          "p_dev_rms_records": float(np.sqrt(np.mean(dev_rec ** 2))),
          "steps_total": int(ctx.O.iter - meta["iter0"]), "wall_seconds_last_run": time.time() - wall0,
-         "yield_reached": bool(reached)}
+         "yield_reached": bool(reached),
+         "shear_steps_last_run": meta.get("shear_timing", {}).get("steps"),
+         "shear_seconds_last_run": meta.get("shear_timing", {}).get("seconds"),
+         "particle_steps_per_second": (meta["shear_timing"]["steps"] * ctx.spheres.ids.size
+                                       / meta["shear_timing"]["seconds"]) if meta.get("shear_timing") else None}
     if yp is not None:
         p, q = yp.p, yp.q
         ps_, qs_ = yp.p_stderr or 0.0, yp.q_stderr or 0.0

@@ -1,0 +1,85 @@
+"""One triaxial run: q/p, q_N/p and q_T/p against deviatoric strain (the run's Figs. 5–7 panel).
+
+    python -m postprocess.figures.fig_run runs/aniso-N2000-s1/hertz/triax_P800_I1e-3.h5 \\
+        [--out PREFIX] [--print]
+
+Writes ``PREFIX.png`` (default: the product path without ``.h5``); the yield point of the
+product's ``/summary`` (the q_T plateau onset found by :mod:`postprocess.plateau`) is
+marked. ``--print`` prints the yield point (p, q, q/p with standard errors) and the
+p-holding accuracy of the run, from the summary.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from postprocess import units
+from postprocess.h5md import Product
+from postprocess.runs import load_triaxial
+
+from . import style
+
+
+def make_figure(path):
+    """The figure of one triaxial product (lines with gids ``q/p``, ``q_N/p``, ``q_T/p``)."""
+    c = load_triaxial(path)
+    with Product(path) as pr:
+        s = pr.summary
+    fig, ax = style.figure()
+    ax.plot(c.eps_q, c.q_over_p, "-", color="k", label="q/p", gid="q/p")
+    if c.q_N is not None:
+        ax.plot(c.eps_q, c.qN_over_p, "--", color="C0", label="q_N/p", gid="q_N/p")
+    if c.q_T is not None:
+        ax.plot(c.eps_q, c.qT_over_p, "-", color="C3", label="q_T/p", gid="q_T/p")
+    if "yield_eps_q" in s:
+        ax.axvline(s["yield_eps_q"], color="0.5", lw=0.6, ls=":")
+        tag = "" if s.get("yield_reached") else " (partial)"
+        ax.plot([s["yield_eps_q"]], [s["yield_q_over_p"]], "o", mfc="none", color="k",
+                label=f"yield{tag}: q/p = {s['yield_q_over_p']:.3f}")
+    prm = c.parameters
+    ax.set_xlabel(style.EPS_Q_LABEL)
+    ax.set_ylabel("stress ratio (q = (σ_xx − σ_zz)/2)")
+    ax.set_title(f"{prm.get('packing', '?')}, N={prm.get('N', '?')}, {prm.get('model', '?')}, "
+                 f"P={units.kPa(float(prm['P'])):g} kPa, I={float(prm['inertial_number']):g}")
+    ax.axhline(0, color="0.8", lw=0.5)
+    ax.legend(loc="best")
+    return fig
+
+
+def yield_text(path):
+    """The yield point and p-holding line of a product's summary."""
+    with Product(path) as pr:
+        s, prm = pr.summary, pr.parameters
+    if "yield_p" not in s:
+        return f"{path}: no yield point recorded ({s.get('stop_reason', '?')})"
+    tag = "" if s.get("yield_reached") else "  [PLATEAU NOT REACHED: partial estimate]"
+    return (f"{path}\n  yield point (q_T plateau from ε_q = {s['yield_eps_q']:.4f}, {s['yield_criterion']}):"
+            f"{tag}\n"
+            f"    p   = {units.kPa(s['yield_p']):9.2f} ± {units.kPa(s['yield_p_stderr']):.2f} kPa\n"
+            f"    q   = {units.kPa(s['yield_q']):9.2f} ± {units.kPa(s['yield_q_stderr']):.2f} kPa  "
+            f"(paper's q = (σ_xx − σ_zz)/2)\n"
+            f"    q/p = {s['yield_q_over_p']:9.4f} ± {s['yield_q_over_p_stderr']:.4f}\n"
+            f"  p held at P = {units.kPa(float(prm['P'])):g} kPa within max {s['p_dev_max']:.2%}, "
+            f"rms {s['p_dev_rms']:.2%} (every {prm.get('control_every', '?')} steps); "
+            f"stop: {s.get('stop_reason', '?')}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.figures.fig_run", description=__doc__.split("\n")[0])
+    ap.add_argument("product", help="triaxial product .h5")
+    ap.add_argument("--out", help="output prefix (default: product path without .h5)")
+    ap.add_argument("--print", dest="print_", action="store_true", help="print the yield point")
+    ap.add_argument("--no-figure", action="store_true")
+    a = ap.parse_args(argv)
+    if not a.no_figure:
+        fig = make_figure(a.product)
+        prefix = a.out or (a.product[:-3] if a.product.endswith(".h5") else a.product)
+        for p in style.save(fig, prefix, formats=("png",), close=True):
+            print(f"wrote {p}", file=sys.stderr)
+    if a.print_:
+        print(yield_text(a.product))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
