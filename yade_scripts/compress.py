@@ -262,6 +262,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         O.load(ckpt)
         writer = RunWriter(out, kind="compress", resume=True)
         writer.truncate(O.iter)
+        S.after_resume(O)
         meta = S.tag_json(O, "lab_compress")
         if not quiet:
             print(f"[compress] resuming from {ckpt} at step {O.iter} (phase {O.tags['lab_phase']})",
@@ -303,6 +304,11 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     phase_name = O.tags["lab_phase"]
     ctx = Context(O, writer, walls, spheres, meta["L0"], mu_compaction, cfg)
     ctx.phi_start = meta["phi0"]
+    if resume and "/observables/solid_fraction" in writer.f:
+        v = writer.f["/observables/solid_fraction/value"]
+        if v.shape[0]:
+            ctx.next_record_phi = float(v[-1]) + record_phi
+            ctx.last_record_iter = int(writer.f["/observables/solid_fraction/step"][-1])
     ctx.tsc = S.find_engine(O, S.TSC_LABEL)
     runner = S.Runner(O, "compress", ckpt, writer=writer, checkpoint_seconds=checkpoint_seconds,
                       progress_seconds=progress_seconds, quiet=quiet)

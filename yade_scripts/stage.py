@@ -26,8 +26,15 @@ import signal
 import sys
 import time
 
+# OpenMP threads that spin-wait on a shared ~1-core machine slow YADE down ~40× (measured:
+# 60 instead of 2400 steps/s for 300 spheres); the Makefile sets these, direct runs too
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 #: the phase the PyRunner hook calls (one stage runs at a time in a process)
 _ACTIVE = None
+#: stiffnessUpdateInterval to put back on the TSC at the first tick after a resume
+_RESTORE_STIFFNESS_INTERVAL = None
 HOOK_LABEL = "lab_hook"
 HOOK_COMMAND = "import yade_scripts.stage as _lab_stage; _lab_stage.hook()"
 
@@ -43,9 +50,13 @@ class Interrupted(KeyboardInterrupt):
 
 def hook():
     """Called by the stage's PyRunner in YADE's thread: run the active phase's tick."""
+    global _RESTORE_STIFFNESS_INTERVAL
     ph = _ACTIVE
     if ph is None or ph.error is not None or ph.stop_reason is not None:
         return
+    if _RESTORE_STIFFNESS_INTERVAL is not None:
+        find_engine(ph.O, TSC_LABEL).stiffnessUpdateInterval = _RESTORE_STIFFNESS_INTERVAL
+        _RESTORE_STIFFNESS_INTERVAL = None
     try:
         ph.tick()
     except BaseException as e:  # noqa: BLE001 - must reach the main thread
@@ -318,6 +329,21 @@ def rayleigh_dt(O):
     """Rayleigh-wave time step of the spheres [s] (YADE's ``utils.RayleighWaveTimeStep``)."""
     from yade import utils
     return float(utils.RayleighWaveTimeStep())
+
+
+def after_resume(O):
+    """Make a scene loaded from a checkpoint continue as if it had not stopped.
+
+    TriaxialStressController does not save its wall stiffnesses; it recomputes them when
+    ``iter % stiffnessUpdateInterval == 0``, and a checkpoint is taken at ``iter % 10 == 1``.
+    With zero stiffness a stress-controlled wall moves at ``max_vel`` (1 m/s): for up to
+    nine steps that is hundreds of nanometres, i.e. the size of the overlaps (a 30 % jump
+    of p was measured). So update the stiffness every step until the first tick.
+    """
+    global _RESTORE_STIFFNESS_INTERVAL
+    t = find_engine(O, TSC_LABEL)
+    _RESTORE_STIFFNESS_INTERVAL = int(t.stiffnessUpdateInterval)
+    t.stiffnessUpdateInterval = 1
 
 
 def find_engine(O, label):

@@ -111,13 +111,15 @@ class Shear(Phase):
         super().__init__(ctx.O, every=ctx.control_every)
         self.ctx = ctx
 
-    def setup(self):
+    def setup(self, resumed=False):
         c = self.ctx
         t = c.tsc
         t.stressMask = 3          # x, y: stress; z: strain rate
         t.goal3 = -c.rate         # compression along z
-        sig, _ = c.wall_stress()
-        t.goal1 = t.goal2 = 0.5 * (-3.0 * c.P - sig[2, 2])
+        if not resumed:
+            # a loaded checkpoint has no forces until its first step: keep its saved goals
+            sig, _ = c.wall_stress()
+            t.goal1 = t.goal2 = 0.5 * (-3.0 * c.P - sig[2, 2])
 
     def tick(self):
         c = self.ctx
@@ -380,6 +382,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         O.load(ckpt)
         writer = RunWriter(out, kind="triaxial", resume=True)
         writer.truncate(O.iter)
+        S.after_resume(O)
         meta = S.tag_json(O, "lab_triax")
         if not quiet:
             print(f"[triaxial] resuming from {ckpt} at step {O.iter} (phase {O.tags['lab_phase']})",
@@ -463,7 +466,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     if resume and writer.last_step() is not None:
         ctx.reload_curves()
     sh = Shear(ctx)
-    sh.setup()
+    sh.setup(resumed=resume)
     if ctx.n_records == 0:
         obs0 = ctx.record(0.0)
         writer.append("position", O.iter, O.time, obs0["_pos"], group="particles")
