@@ -138,6 +138,18 @@ plateau-bench: $(SETUP) ## print the comparison of the q_T plateau detectors (do
 # --- end loci ---
 
 # --- study (issue 7) ---
+##   PLAN     study plan for `make study`: quick | full (docs/study.md)        (default quick)
+##   BUDGET   minutes after which `make study` starts no new setting          (default 60)
+PLAN    ?= quick
+BUDGET  ?= 60
+.PHONY: study study-report
+study: $(SETUP) ## speed vs accuracy: run what is missing of the study PLAN, then the tables and chart
+	@$(PY) -m yade_scripts.study --plan $(PLAN) --budget-minutes $(BUDGET) --make "$(MAKE)"; status=$$?; \
+	  $(MAKE) --no-print-directory study-report; exit $$status
+
+study-report: $(SETUP) ## convergence tables (docs/study/study.json) and chart (docs/figures/study.*) from runs/study
+	$(PY) -m postprocess.study --runs runs/study --out docs/study
+	$(PY) -m postprocess.figures.fig_study --study docs/study/study.json --out docs/figures/study
 # --- end study ---
 
 .PHONY: clean-runs

@@ -27,6 +27,8 @@ from .atomic import atomic_write
 from .loci import run_row
 from .runs import find_triaxial, load_triaxial
 
+#: study products (named apart from triax_P*.h5 so that make loci leaves them out)
+STUDY_GLOB = "**/study_P*.h5"
 #: knobs of the study and which end of each is the accurate one
 KNOBS = {
     "inertial_number": "min",   # slower is more quasi-static
@@ -35,6 +37,9 @@ KNOBS = {
     "record_strain": "min",     # denser records locate the plateau better
     "model": None,              # no order: compared, not converged
 }
+#: the baseline of the study: the defaults of ``make triaxial`` (Makefile N, I; triaxial.py dt, interval)
+BASELINE = {"packing": "aniso", "N": 2000, "seed": 1, "model": "hertz", "inertial_number": 1e-3,
+            "dt_safety": 0.5, "record_strain": 1e-3}
 #: the keys that define one setting (plus P, packing and seed)
 SETTING_KEYS = ("P", "packing", "seed") + tuple(KNOBS)
 
@@ -72,8 +77,10 @@ def collect(paths, log=None):
         qp = row["q_Pa"] / row["p_Pa"] if row["p_Pa"] else np.nan
         rel = np.hypot(row["q_err_Pa"] / row["q_Pa"], row["p_err_Pa"] / row["p_Pa"]) if row["p_Pa"] else np.nan
         rec["q_over_p"], rec["q_over_p_err"] = float(qp), float(abs(qp) * rel)
-        rec["wall_s"] = float(summ.get("shear_wall_time_s", summ.get("wall_time_s", np.nan)))
-        steps = summ.get("shear_steps", c.step[-1] - c.step[0] if len(c.step) else np.nan)
+        # the triaxial stage times its shear phase (a resumed run: its last segment only)
+        rec["wall_s"] = float(summ.get("shear_seconds_last_run") or np.nan)
+        rec["total_wall_s"] = float(summ.get("wall_seconds_last_run") or np.nan)
+        steps = summ.get("shear_steps_last_run") or (c.step[-1] - c.step[0] if len(c.step) else np.nan)
         rec["steps"] = float(steps)
         rec["particle_steps"] = float(steps) * float(rec["N"]) if rec["N"] == rec["N"] else np.nan
         out.append(rec)
@@ -178,42 +185,98 @@ def cheapest_within(rows, tol):
                default=None)
 
 
+def seed_scatter(records, baseline):
+    """SD of q/p over the seeds at the baseline (packing-to-packing scatter), NaN if < 2 seeds."""
+    fixed = {k: v for k, v in baseline.items() if k != "seed"}
+    v = [r["q_over_p"] for r in records if r["status"] == "ok"
+         and all(_same(r.get(k), x) for k, x in fixed.items())]
+    return float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
+
+
+def analyse(records, baseline=None, tol=0.02):
+    """Convergence tables of every knob at every pressure, the seed scatter and the Pareto front.
+
+    A knob's settings share the packing of the baseline seed (paired comparison), so
+    their error bars are the runs' own standard errors; changing N changes the packing,
+    so for N the baseline seed scatter is added in quadrature.
+
+    Returns
+    -------
+    dict
+        ``{P: {"seed_sd": float, "knobs": {knob: rows}, "front": [(knob, value)]}}``.
+    """
+    baseline = dict(BASELINE if baseline is None else baseline)
+    out = {}
+    for P in sorted({r["P"] for r in records if r["P"] == r["P"]}):
+        b = dict(baseline, P=P)
+        sd = seed_scatter(records, b)
+        knobs = {}
+        for knob in KNOBS:
+            rows = convergence(records, knob, b, tol=tol)
+            if len(rows) < 2:
+                continue
+            if knob == "N" and np.isfinite(sd):
+                ref = next(r for r in rows if r["reference"])
+                for r in rows:
+                    if r["n"] == 1:
+                        r["err"] = float(np.hypot(r["err"], sd))
+                for r in rows:
+                    r["deviation_err"] = 0.0 if r is ref else float(
+                        np.hypot(r["err"], ref["err"]) / abs(ref["q_over_p"]))
+                    r["within_tol"] = bool(abs(r["deviation"]) <= tol)
+            knobs[knob] = rows
+        pts, names = [], []
+        for knob, rows in knobs.items():
+            if KNOBS[knob] is None:
+                continue
+            for r in rows:
+                pts.append((r["wall_s"], abs(r["deviation"]) + r["deviation_err"]))
+                names.append((knob, r["value"]))
+        out[P] = {"seed_sd": sd, "knobs": knobs, "front": [names[i] for i in pareto_front(pts)]}
+    return out
+
+
+def format_report(result, tol):
+    lines = []
+    for P, res in result.items():
+        lines.append(f"\n=== P = {P / 1e3:g} kPa   (seed-to-seed SD of q/p at the baseline: "
+                     f"{res['seed_sd']:.4f})")
+        for knob, rows in res["knobs"].items():
+            lines.append(f"{knob}   (reference: {'baseline' if KNOBS[knob] is None else 'the most accurate value'})")
+            lines.append(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'shear s':>8}")
+            for r in rows:
+                lines.append(f"{str(r['value']):>10} {r['n']:>2} {r['q_over_p']:8.4f} {r['err']:7.4f} "
+                             f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f}"
+                             + ("  ref" if r["reference"] else ""))
+            best = cheapest_within(rows, tol)
+            if best is not None and KNOBS[knob] is not None:
+                lines.append(f"  cheapest within {100 * tol:g} % (deviation + error bar): {knob} = {best['value']}")
+        lines.append("Pareto front (cost vs |deviation| + error): "
+                     + ", ".join(f"{k}={v}" for k, v in res["front"]))
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m postprocess.study", description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", default=os.path.join("runs", "study"), help="directory of study products")
-    ap.add_argument("--out", default=os.path.join("docs", "study"), help="output prefix directory")
+    ap.add_argument("--out", default=os.path.join("docs", "study"), help="output directory")
     ap.add_argument("--tol", type=float, default=0.02, help="relative accuracy target (default 0.02)")
-    ap.add_argument("--baseline", default="{}", help="JSON of baseline knob values")
     a = ap.parse_args(argv)
     if not 0 < a.tol < 1:
         ap.error(f"--tol={a.tol}: allowed 0 < tol < 1")
-    paths = find_triaxial(a.runs)
+    paths = find_triaxial(a.runs, pattern=STUDY_GLOB)
     if not paths:
-        print(f"study: no triaxial products under {a.runs}; run `make study` first", file=sys.stderr)
+        print(f"study: no study products ({STUDY_GLOB}) under {a.runs}; run `make study` first",
+              file=sys.stderr)
         return 1
     recs = collect(paths, log=lambda m: print(m, file=sys.stderr))
-    base = json.loads(a.baseline)
-    os.makedirs(a.out, exist_ok=True)
-    result = {"tol": a.tol, "records": recs, "knobs": {}}
-    for P in sorted({r["P"] for r in recs}):
-        for knob in KNOBS:
-            b = dict(base, P=P)
-            rows = convergence(recs, knob, b, tol=a.tol)
-            if len(rows) < 2:
-                continue
-            result["knobs"][f"{knob}@{P / 1e3:g}kPa"] = rows
-            print(f"\n{knob} at P = {P / 1e3:g} kPa (reference: the most accurate setting)")
-            print(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'wall s':>8}")
-            for r in rows:
-                print(f"{str(r['value']):>10} {r['n']:>2} {r['q_over_p']:8.4f} {r['err']:7.4f} "
-                      f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f}"
-                      + ("  ref" if r["reference"] else ""))
-            best = cheapest_within(rows, a.tol)
-            if best is not None and KNOBS[knob] is not None:
-                print(f"cheapest within {100 * a.tol:g} %: {knob} = {best['value']}")
+    result = analyse(recs, tol=a.tol)
+    print(format_report(result, a.tol))
+
     def dump(tmp):
         with open(tmp, "w") as fh:
-            json.dump(result, fh, indent=1, default=float)
+            json.dump({"tol": a.tol, "baseline": BASELINE, "records": recs,
+                       "analysis": {f"{P:g}": r for P, r in result.items()}}, fh, indent=1, default=str)
     atomic_write(os.path.join(a.out, "study.json"), dump)
     return 0
 

@@ -74,3 +74,23 @@ def test_convergence_excludes_failed_runs_and_other_baselines():
 def test_convergence_unknown_knob():
     with pytest.raises(ValueError, match="knob='dt'"):
         convergence([], "dt", {})
+
+
+def test_analyse_adds_seed_scatter_to_N_only_and_figure_plots_it():
+    from postprocess.figures import fig_study
+    from postprocess.figures._common import lines_by_gid
+    from postprocess.study import BASELINE, analyse
+
+    law_I = lambda I: 0.3 * (1 + 2 * np.sqrt(I))  # noqa: E731
+    recs = _records(law_I, [1e-2, 1e-3, 1e-4], seeds=(1,))
+    recs += _records(lambda N: 0.3 * (1 + 10 / N), [500, 1000], seeds=(1,), knob="N")
+    base = [dict(r, seed=s, q_over_p=law_I(1e-3) + d) for r in recs[1:2] for s, d in ((2, 0.004), (3, -0.004))]
+    res = analyse(recs + base, baseline=dict(BASELINE), tol=0.02)[8e5]
+    assert res["seed_sd"] == pytest.approx(np.std([law_I(1e-3), law_I(1e-3) + 0.004, law_I(1e-3) - 0.004], ddof=1))
+    rows_N = {r["value"]: r for r in res["knobs"]["N"]}
+    rows_I = {r["value"]: r for r in res["knobs"]["inertial_number"]}
+    assert rows_N[500]["err"] == pytest.approx(np.hypot(0.001, res["seed_sd"]))
+    assert rows_I[1e-2]["err"] == pytest.approx(0.001)  # paired: the run's own error only
+    fig = fig_study.make_figure({"tol": 0.02, "analysis": {"800000": res}})
+    x, y = lines_by_gid(fig)["knob:inertial_number:800"]
+    np.testing.assert_allclose(y, [100 * abs(rows_I[v]["deviation"]) for v in (1e-2, 1e-3, 1e-4)])

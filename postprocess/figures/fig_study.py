@@ -1,0 +1,84 @@
+"""Speed against accuracy of the DEM yield point: one panel per pressure (``make study``).
+
+x: wall-clock seconds of the shear stage; y: |deviation| of q/p (paper's q at the q_T
+plateau) from the converged value of the knob varied, with its error bar; one marker
+per knob; the Pareto front as a line; the accuracy target as a horizontal line.
+
+    python -m postprocess.figures.fig_study [--study docs/study/study.json] [--out docs/figures/study]
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import numpy as np
+
+from . import style
+from ._common import MissingInput, parser, run_main
+
+MARKERS = {"inertial_number": "o", "N": "s", "dt_safety": "^", "record_strain": "v"}
+LABELS = {"inertial_number": "inertial number I", "N": "spheres N", "dt_safety": "Δt / Δt_crit",
+          "record_strain": "record interval"}
+
+
+def make_figure(study):
+    """Figure from the ``study.json`` of :func:`postprocess.study.main` (loaded dict).
+
+    Line gids: ``knob:<knob>:<P kPa>`` (x = shear seconds, y = |deviation| in %),
+    ``front:<P kPa>``, ``tol:<P kPa>``.
+    """
+    analysis = study.get("analysis", {})
+    if not analysis:
+        raise MissingInput("the study has no analysed pressure")
+    tol = float(study.get("tol", 0.02))
+    fig, axes = style.figure(width=style.DOUBLE_WIDTH, aspect=0.4, ncols=len(analysis), squeeze=False)
+    for ax, (P, res) in zip(axes[0], sorted(analysis.items(), key=lambda kv: float(kv[0]))):
+        pk = f"{float(P) / 1e3:g}"
+        pts = []
+        for knob, rows in res["knobs"].items():
+            if knob not in MARKERS:
+                continue
+            x = np.array([r["wall_s"] for r in rows], float)
+            y = 100 * np.abs([r["deviation"] for r in rows])
+            e = 100 * np.array([r["deviation_err"] for r in rows], float)
+            ln, = ax.plot(x, y, MARKERS[knob], ms=4, label=LABELS[knob], gid=f"knob:{knob}:{pk}")
+            ax.errorbar(x, y, yerr=e, fmt="none", ecolor=ln.get_color(), capsize=2, lw=0.8)
+            for xi, yi, r in zip(x, y, rows):
+                ax.annotate(f"{r['value']:g}", (xi, yi), fontsize=6, xytext=(3, 3),
+                            textcoords="offset points")
+            pts += [(xi, yi + ei) for xi, yi, ei in zip(x, y, e)]
+        front = sorted(p for p in pts if np.isfinite(p[0]))
+        best, fx, fy = np.inf, [], []
+        for xi, yi in front:
+            if yi < best:
+                best = yi
+                fx.append(xi)
+                fy.append(yi)
+        ax.plot(fx, fy, "-", color="0.5", lw=0.8, label="Pareto front", gid=f"front:{pk}")
+        ax.axhline(100 * tol, ls=":", color="k", lw=0.8, gid=f"tol:{pk}")
+        ax.set_xscale("log")
+        ax.set_xlabel("shear-stage wall time [s]")
+        ax.set_ylabel("|q/p − converged| / converged [%]\nq = (σ_xx − σ_zz)/2")
+        ax.set_title(f"P = {pk} kPa", fontsize=8)
+    axes[0][0].legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def main(argv=None):
+    ap = parser("python -m postprocess.figures.fig_study", __doc__.split("\n\n")[0],
+                os.path.join("..", "docs", "figures", "study"))
+    ap.add_argument("--study", default=os.path.join("docs", "study", "study.json"))
+    ns = ap.parse_args(argv)
+
+    def build(ns):
+        if not os.path.exists(ns.study):
+            raise MissingInput(f"{ns.study} does not exist (run `make study`)")
+        with open(ns.study) as fh:
+            return make_figure(json.load(fh))
+    return run_main("fig_study", build, ns)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

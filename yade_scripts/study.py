@@ -1,0 +1,145 @@
+"""Run the speed-against-accuracy study of the triaxial stage (``make study``).
+
+The plan varies one numerical knob at a time around the baseline of
+``make triaxial`` (inertial number I, scene size N, time-step safety factor,
+recording interval, contact model; several seeds at the baseline) at 800 and
+5000 kPa. Each setting is one triaxial product ``runs/study/<tag>/study_P<P>.h5``
+(named ``study_*`` so that ``make loci`` does not mix these variants into the
+loci). Settings already finished are skipped; they run cheapest first, so a
+time budget leaves the most informative partial study. The compressed state of
+each (packing, N, seed, model) comes from ``make compress`` (the same product
+``make triaxial`` uses).
+
+Usage::
+
+    python -m yade_scripts.study [--plan full|quick] [--budget-minutes 60] [--dry-run]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+from postprocess.study import BASELINE
+
+#: knob -> values; the first plan reads the issue's list, the quick one fits CI-scale budgets
+PLANS = {
+    "full": {"P": [800e3, 5000e3],
+             "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4, 1e-4],
+             "N": [500, 1000, 2000, 4000, 8000, 16000],
+             "dt_safety": [0.2, 0.35, 0.5, 0.8],
+             "record_strain": [2.5e-4, 5e-4, 1e-3, 2e-3],
+             "model": ["hertz", "linear"],
+             "seed": [1, 2, 3]},
+    "quick": {"P": [800e3, 5000e3],
+              "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4],
+              "N": [500, 1000, 2000],
+              "dt_safety": [0.35, 0.5, 0.8],
+              "record_strain": [5e-4, 1e-3, 2e-3],
+              "model": ["hertz", "linear"],
+              "seed": [1, 2, 3]},
+}
+
+#: relative cost of a setting (time steps × spheres), for ordering: steps ∝ 1/(I · dt_safety)
+def relative_cost(s):
+    return (s["N"] / BASELINE["N"]) * (BASELINE["inertial_number"] / s["inertial_number"]) * (BASELINE["dt_safety"] / s["dt_safety"])
+
+
+def settings(plan):
+    """The list of settings of a plan: the baseline, then one knob changed at a time.
+
+    Returns
+    -------
+    list of dict
+        Each with ``P`` [Pa] and every key of :data:`BASELINE`; no duplicates; cheapest first.
+    """
+    if plan not in PLANS:
+        raise ValueError(f"plan={plan!r} unknown; allowed: {sorted(PLANS)}")
+    spec = PLANS[plan]
+    out, seen = [], set()
+    for P in spec["P"]:
+        for knob, values in spec.items():
+            if knob == "P":
+                continue
+            for v in values:
+                s = dict(BASELINE, P=P)
+                s[knob] = v
+                key = tuple(sorted(s.items()))
+                if key not in seen:
+                    seen.add(key)
+                    out.append(s)
+    return sorted(out, key=lambda s: (relative_cost(s), s["P"]))
+
+
+def tag(s):
+    """Directory name of a setting."""
+    return (f"{s['packing']}-N{s['N']}-s{s['seed']}-{s['model']}-I{s['inertial_number']:g}"
+            f"-dt{s['dt_safety']:g}-rec{s['record_strain']:g}")
+
+
+def product(s, root=os.path.join("runs", "study")):
+    return os.path.join(root, tag(s), f"study_P{s['P'] / 1e3:g}.h5")
+
+
+def compressed(s):
+    """The compressed product ``make compress`` writes for this setting (Makefile naming)."""
+    return os.path.join("runs", f"{s['packing']}-N{s['N']}-s{s['seed']}", s["model"], "compressed.h5")
+
+
+def commands(s, make="make", python=sys.executable):
+    """The two commands of one setting: make the compressed state, then shear."""
+    mk = [make, "--no-print-directory", "compress", f"PACKING={s['packing']}", f"N={s['N']}",
+          f"SEED={s['seed']}", f"MODEL={s['model']}"]
+    tx = [python, "-m", "yade_scripts.triaxial", "--compressed", compressed(s), "--model", s["model"],
+          "--P-kPa", f"{s['P'] / 1e3:g}", "--I", f"{s['inertial_number']:g}", "--dt-safety", f"{s['dt_safety']:g}",
+          "--record-strain", f"{s['record_strain']:g}", "--out", product(s)]
+    return mk, tx
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m yade_scripts.study", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--plan", default="quick", help="full | quick (default quick)")
+    ap.add_argument("--budget-minutes", type=float, default=60.0,
+                    help="stop starting new settings after this wall time (default 60)")
+    ap.add_argument("--make", default="make")
+    ap.add_argument("--dry-run", action="store_true", help="print the commands only")
+    a = ap.parse_args(argv)
+    if a.plan not in PLANS:
+        ap.error(f"--plan={a.plan!r}: allowed {sorted(PLANS)}")
+    if not a.budget_minutes > 0:
+        ap.error(f"--budget-minutes={a.budget_minutes}: must be > 0")
+    todo = settings(a.plan)
+    t0, failed, done = time.time(), [], 0
+    for i, s in enumerate(todo, 1):
+        out = product(s)
+        if os.path.exists(out):
+            done += 1
+            continue
+        if time.time() - t0 > 60 * a.budget_minutes:
+            print(f"study: budget of {a.budget_minutes:g} min spent; {len(todo) - i + 1} settings left "
+                  f"(rerun to continue)", file=sys.stderr)
+            break
+        mk, tx = commands(s, make=a.make)
+        print(f"study [{i}/{len(todo)}] {tag(s)} P={s['P'] / 1e3:g} kPa", file=sys.stderr, flush=True)
+        if a.dry_run:
+            print(" ".join(mk))
+            print(" ".join(tx))
+            continue
+        for cmd in (mk, tx):
+            r = subprocess.run(cmd)
+            if r.returncode != 0:
+                failed.append((tag(s), s["P"], " ".join(cmd), r.returncode))
+                print(f"study: FAILED ({r.returncode}): {' '.join(cmd)}", file=sys.stderr)
+                break
+        else:
+            done += 1
+    print(f"study: {done}/{len(todo)} settings finished, {len(failed)} failed", file=sys.stderr)
+    for f in failed:
+        print("  failed:", *f, file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
