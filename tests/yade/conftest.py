@@ -1,0 +1,44 @@
+"""Session fixtures of the YADE tests: one small compressed scene, one reference triaxial run.
+
+A 300-sphere cloud is pressed (μ = 0.2, 10 kPa), compacted by the compression stage
+(μ = 0 until jammed) and sheared at P = 800 kPa to ε_q = 0.03; the tests read the
+products. Everything runs in this process except the kill/resume test.
+"""
+import os
+import sys
+
+import pytest
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+HERE = os.path.dirname(os.path.abspath(__file__))
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+
+#: the triaxial run every test compares with (kwargs of run_triaxial)
+REF = dict(P=800e3, inertial_number=1e-3, max_strain=0.03, record_strain=5e-4, quiet=True)
+
+
+@pytest.fixture(scope="session")
+def lab(tmp_path_factory):
+    d = tmp_path_factory.mktemp("lab")
+    return d
+
+
+@pytest.fixture(scope="session")
+def compressed(lab):
+    from scenes import dense_scene
+    from yade_scripts.compress import run_compress
+    scene = str(lab / "dense.yade.gz")
+    dense_scene(scene, n=300, seed=1)
+    out = str(lab / "compressed.h5")
+    run_compress(scene, out, quiet=True)
+    return out
+
+
+@pytest.fixture(scope="session")
+def triax(lab, compressed):
+    from yade_scripts.triaxial import run_triaxial
+    out = str(lab / "triax_ref.h5")
+    run_triaxial(compressed, out, confined_checkpoint=str(lab / "confined.yade.gz"), **REF)
+    return out

@@ -1,0 +1,110 @@
+"""Bad inputs, instability detection, crash-readable products, checkpoint and resume."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from postprocess.h5md import Product
+from yade_scripts.params import ParameterError
+
+pytestmark = pytest.mark.yade
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+@pytest.mark.parametrize("kw, name", [({"P": -800e3}, "P="), ({"P": 0.0}, "P="),
+                                      ({"P": 800e3, "inertial_number": 0.5}, "inertial_number="),
+                                      ({"P": 800e3, "inertial_number": 0.0}, "inertial_number="),
+                                      ({"P": 800e3, "model": "plastic"}, "model=")])
+def test_bad_inputs_rejected_before_any_yade_work(tmp_path, kw, name):
+    from yade_scripts.triaxial import run_triaxial
+    t = time.time()
+    with pytest.raises(ParameterError, match=name):
+        run_triaxial(str(tmp_path / "none.h5"), str(tmp_path / "t.h5"), **kw)
+    assert time.time() - t < 1.0 and not os.path.exists(tmp_path / "t.h5.part")
+
+
+def test_cli_reports_parameter_and_range(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "yade_scripts.triaxial", "--compressed", "x.h5",
+                        "--out", str(tmp_path / "t.h5"), "--P-kPa", "-5"], cwd=ROOT,
+                       capture_output=True, text=True, env={**os.environ, "PYTHONPATH": ROOT})
+    assert r.returncode == 2 and "P=" in r.stderr and "allowed" in r.stderr
+
+
+def test_scene_too_small_for_its_box(tmp_path):
+    from scenes import loose_scene
+    from yade_scripts.compress import run_compress
+    path, n = loose_scene(str(tmp_path / "gas.yade.gz"), n=60, phi=0.05)
+    with pytest.raises(ParameterError, match="too small for its box"):
+        run_compress(path, str(tmp_path / "c.h5"), quiet=True)
+
+
+def test_oversized_time_step_is_caught(lab, compressed):
+    from yade_scripts.stage import Instability
+    from yade_scripts.triaxial import run_triaxial
+    out = str(lab / "triax_bad_dt.h5")
+    with pytest.raises(Instability) as e:
+        run_triaxial(compressed, out, 800e3, dt_safety=20.0, validate=False, quiet=True)
+    assert any(w in str(e.value) for w in ("kinetic energy", "pressure", "non-finite", "unbalanced"))
+    assert "step" in str(e.value)
+    with Product(out + ".part") as p:   # the product stays readable
+        assert p.kind == "triaxial"
+
+
+def _run_script(out, checkpoint_seconds):
+    code = ("import sys; sys.path[:0] = [%r, %r]\n"
+            "from conftest import REF\n"
+            "from yade_scripts.triaxial import run_triaxial\n"
+            "kw = dict(REF); kw['quiet'] = False\n"
+            "run_triaxial(%r, %r, checkpoint_seconds=%r, progress_seconds=0.5, **kw)\n")
+    return code
+
+
+def test_kill_and_resume_give_the_same_record(lab, compressed, triax):
+    """SIGKILL a run after a shear checkpoint: the .part is valid, a rerun resumes from the
+    checkpoint, keeps every record up to it (bit-identical to an uninterrupted run), and
+    finishes with the same yield point."""
+    out = str(lab / "triax_killed.h5")
+    code = _run_script(out, 0.5) % (ROOT, HERE, compressed, out, 0.5)
+    env = {**os.environ, "PYTHONPATH": ROOT}
+    log = open(str(lab / "killed.log"), "w")
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env, stderr=log, stdout=log)
+    ckpt = out + ".ckpt.yade.gz"
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        time.sleep(0.1)
+        txt = open(str(lab / "killed.log")).read()
+        if os.path.exists(ckpt) and "[triaxial:shear]" in txt:
+            break
+        assert proc.poll() is None, txt
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    log.close()
+    assert not os.path.exists(out), "the run finished before it was killed; make it longer"
+    with Product(out + ".part") as p:                    # readable after a crash
+        n_before = len(p.series("stress")[0])
+    assert n_before > 1
+    code2 = _run_script(out, 1000) % (ROOT, HERE, compressed, out, 1000.0)
+    r = subprocess.run([sys.executable, "-c", code2], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "resuming from" in r.stderr
+    with Product(triax) as a, Product(out) as b:
+        sa, _, va = a.series("stress")
+        sb, _, vb = b.series("stress")
+        assert np.all(np.diff(sb) > 0)                   # no record twice, none out of order
+        resumed_at = int(r.stderr.split("at step ")[1].split()[0])
+        keep = sb <= resumed_at
+        ia = np.searchsorted(sa, sb[keep])
+        np.testing.assert_array_equal(sa[ia], sb[keep])
+        np.testing.assert_array_equal(va[ia], vb[keep])  # same records up to the checkpoint
+        P = a.parameters["P"]
+        # after it: the checkpoint does not hold TSC's servo memory; stays within 0.5 % of P
+        common = np.intersect1d(sa, sb)
+        d = np.abs(va[np.searchsorted(sa, common)] - vb[np.searchsorted(sb, common)]).max()
+        assert d < 0.005 * P
+        assert b.summary["yield_q_over_p"] == pytest.approx(a.summary["yield_q_over_p"], abs=0.01)
