@@ -1,0 +1,545 @@
+"""Geometric and structural measures of sphere packings (numpy + scipy only, arrays in, SI).
+
+The same functions measure generated packings (Table I of the paper) and DEM states
+(the triaxial recorder calls them with YADE's arrays), so they take plain arrays:
+centres ``(N, 3)`` [m], radii ``(N,)`` [m], box corners ``lo``, ``hi`` ``(3,)`` [m],
+and ``periodic`` (3 bools).
+
+Conventions: z (index 2) is gravity and the paper's symmetry axis; the fabric
+anisotropy is the paper's ε with ``A_zz = 1/3 + 4ε/15``, ``A_xx = A_yy = 1/3 − 2ε/15``,
+i.e. the contact-normal density ``a(θ) = (1 − ε) + 3ε cos²θ`` (normalised to a unit
+mean over the sphere).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: default contact gap tolerance, relative to the mean diameter (see docs/packings.md):
+#: a geometric packing has exact contacts (gap ~ 1e-16 D) where the algorithm made them
+#: and a continuum of near contacts above; 1e-6 D counts the former and almost none of
+#: the latter (k is flat in tol from 1e-12 to 1e-5 for both generators).
+CONTACT_TOL = 1e-6
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+
+
+# --------------------------------------------------------------------------------------
+# solid fraction
+# --------------------------------------------------------------------------------------
+def _disk_quadrant(X, Y, rho):
+    """Area of the disk of radius ``rho`` centred at 0 with x < X and y < Y (vectorised)."""
+    X = np.clip(X, -rho, rho)
+
+    def G(x):  # ∫_0^x sqrt(rho² − t²) dt
+        x = np.clip(x, -rho, rho)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.where(rho > 0, x / np.where(rho > 0, rho, 1.0), 0.0)
+        return 0.5 * (x * np.sqrt(np.maximum(rho * rho - x * x, 0.0)) + rho * rho * np.arcsin(np.clip(s, -1, 1)))
+
+    S = 0.5 * np.pi * rho * rho + 2.0 * G(X)          # area with x < X
+
+    def Qpos(Yp):  # Yp >= 0: area with x < X, y < Yp = S − ∫_{[-w,w]∩[-ρ,X]} (h − Yp) dx
+        w = np.sqrt(np.maximum(rho * rho - Yp * Yp, 0.0))
+        xm = np.minimum(X, w)
+        cut = np.where(xm > -w, (G(xm) - G(-w)) - Yp * (xm + w), 0.0)
+        return S - cut
+
+    Ya = np.abs(Y)
+    q = Qpos(Ya)
+    return np.where(Y >= 0, q, S - q)              # y < −|Y| is the mirror of y > |Y|
+
+
+def _disk_rect(dx0, dx1, dy0, dy1, rho):
+    """Area of disk (radius rho, centre 0) ∩ rectangle [dx0, dx1] × [dy0, dy1]."""
+    return (_disk_quadrant(dx1, dy1, rho) - _disk_quadrant(dx0, dy1, rho)
+            - _disk_quadrant(dx1, dy0, rho) + _disk_quadrant(dx0, dy0, rho))
+
+
+def sphere_box_volume(centres, radius, lo, hi):
+    """Volume of each sphere inside the box ``[lo, hi]`` [m³].
+
+    Exact for spheres inside, outside, or cut by planes of one axis only (cap and
+    slab formulas); for spheres cut by an edge or a corner the area of the disk ∩
+    rectangle at height z is exact and is integrated over z by Gauss–Legendre on the
+    sub-intervals between the heights where the disk meets an edge or a corner
+    (relative error < 1e-9, see the tests).
+
+    Parameters
+    ----------
+    centres : ndarray (N, 3) [m]
+    radius : ndarray (N,) or float [m]
+    lo, hi : array-like (3,) [m]
+
+    Returns
+    -------
+    ndarray (N,) [m³]
+    """
+    c = np.atleast_2d(np.asarray(centres, dtype=float))
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (len(c),)).copy()
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    d0 = lo[None, :] - c                        # face positions relative to the centre
+    d1 = hi[None, :] - c
+    full = 4.0 / 3.0 * np.pi * r ** 3
+    vol = np.zeros(len(c))
+    outside = np.any((d1 <= -r[:, None]) | (d0 >= r[:, None]), axis=1)
+    inside_ax = (d0 <= -r[:, None]) & (d1 >= r[:, None])   # axis not cutting the sphere
+    ncut = 3 - inside_ax.sum(axis=1)
+    sel = ~outside & (ncut == 0)
+    vol[sel] = full[sel]
+
+    def seg(a, b, rr):  # volume of the sphere slab a < t < b along one axis (|a|,|b| <= r)
+        F = lambda t: np.pi * (rr * rr * t - t ** 3 / 3.0)  # noqa: E731
+        return F(b) - F(a)
+
+    one = ~outside & (ncut == 1)
+    if np.any(one):
+        idx = np.nonzero(one)[0]
+        ax = np.argmin(inside_ax[idx], axis=1)              # the cutting axis
+        rr = r[idx]
+        a = np.clip(d0[idx, ax], -rr, rr)
+        b = np.clip(d1[idx, ax], -rr, rr)
+        vol[idx] = seg(a, b, rr)
+    many = ~outside & (ncut >= 2)
+    if np.any(many):
+        idx = np.nonzero(many)[0]
+        # integrate along z of the disk ∩ rectangle area in x, y (any axis order would do)
+        rr = r[idx]
+        za = np.clip(d0[idx, 2], -rr, rr)
+        zb = np.clip(d1[idx, 2], -rr, rr)
+        # break points: heights where the disk radius equals a face distance or a corner distance
+        ex = np.stack([d0[idx, 0], d1[idx, 0]], 1)
+        ey = np.stack([d0[idx, 1], d1[idx, 1]], 1)
+        dist = [np.abs(ex[:, 0]), np.abs(ex[:, 1]), np.abs(ey[:, 0]), np.abs(ey[:, 1])]
+        for i in range(2):
+            for j in range(2):
+                dist.append(np.hypot(ex[:, i], ey[:, j]))
+        dist = np.stack(dist, 1)
+        h = np.sqrt(np.maximum(rr[:, None] ** 2 - dist ** 2, 0.0))
+        bp = np.concatenate([-h, h, za[:, None], zb[:, None]], axis=1)
+        bp = np.clip(bp, za[:, None], zb[:, None])
+        bp.sort(axis=1)
+        total = np.zeros(len(idx))
+        for k in range(bp.shape[1] - 1):
+            a, b = bp[:, k], bp[:, k + 1]
+            L = b - a
+            if not np.any(L > 0):
+                continue
+            # substitution t = a + L (1 − cos)/2 style is not needed: endpoints are the
+            # singular points and Gauss–Legendre nodes avoid them; 12 nodes give ~1e-10
+            for x, w in zip(_GL_X, _GL_W):
+                z = a + 0.5 * (x + 1.0) * L
+                rho = np.sqrt(np.maximum(rr ** 2 - z ** 2, 0.0))
+                A = _disk_rect(ex[:, 0], ex[:, 1], ey[:, 0], ey[:, 1], rho)
+                total += 0.5 * L * w * A
+        vol[idx] = total
+    return vol
+
+
+def solid_fraction(centres, radius, lo, hi, window=None, periodic=(False, False, False)):
+    """Solid volume fraction φ of a packing in its box or in a sub-window.
+
+    Parameters
+    ----------
+    centres : ndarray (N, 3)
+        Sphere centres [m].
+    radius : ndarray (N,) or float
+        Radii [m].
+    lo, hi : array-like (3,)
+        Box corners [m] (wall faces or periodic cell).
+    window : (array-like (3,), array-like (3,)), optional
+        ``(wlo, whi)`` of a sub-box [m]; default the box itself.
+    periodic : sequence of 3 bool
+        Axes along which the box is periodic: sphere parts that leave the box on one
+        side are counted where they re-enter (periodic images at ±L are included).
+
+    Returns
+    -------
+    float
+        Σ_i vol(B_i ∩ W) / vol(W), with exact sphere–box intersection volumes
+        (:func:`sphere_box_volume`).
+    """
+    c = np.atleast_2d(np.asarray(centres, dtype=float))
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (len(c),))
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    wlo, whi = (lo, hi) if window is None else (np.asarray(window[0], float), np.asarray(window[1], float))
+    if np.any(whi <= wlo):
+        raise ValueError(f"window {wlo}..{whi}: empty (hi must exceed lo on every axis)")
+    L = hi - lo
+    shifts = [np.zeros(3)]
+    for ax in range(3):
+        if periodic[ax]:
+            new = []
+            for s in shifts:
+                for k in (-1, 1):
+                    t = s.copy()
+                    t[ax] += k * L[ax]
+                    new.append(t)
+            shifts += new
+    vol = 0.0
+    for s in shifts:
+        cs = c + s
+        near = np.all((cs + r[:, None] > wlo) & (cs - r[:, None] < whi), axis=1)
+        if np.any(near):
+            vol += sphere_box_volume(cs[near], r[near], wlo, whi).sum()
+    return float(vol / np.prod(whi - wlo))
+
+
+def bulk_window(lo, hi, margin, periodic=(False, False, False)):
+    """The box shrunk by ``margin`` [m] on its non-periodic faces: ``(wlo, whi)``."""
+    lo = np.asarray(lo, float).copy()
+    hi = np.asarray(hi, float).copy()
+    for ax in range(3):
+        if not periodic[ax]:
+            lo[ax] += margin
+            hi[ax] -= margin
+    return lo, hi
+
+
+# --------------------------------------------------------------------------------------
+# contacts
+# --------------------------------------------------------------------------------------
+def minimum_image(d, lo, hi, periodic):
+    """Apply the minimum-image convention to difference vectors ``d`` (..., 3) [m]."""
+    d = np.array(d, dtype=float, copy=True)
+    L = np.asarray(hi, float) - np.asarray(lo, float)
+    for ax in range(3):
+        if periodic[ax]:
+            d[..., ax] -= L[ax] * np.round(d[..., ax] / L[ax])
+    return d
+
+
+def _tree(centres, lo, hi, periodic, reach):
+    """cKDTree of the centres, periodic along ``periodic`` axes (others padded)."""
+    c = np.asarray(centres, dtype=float)
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    L = hi - lo
+    x = c - lo
+    box = np.empty(3)
+    for ax in range(3):
+        if periodic[ax]:
+            x[:, ax] = np.mod(x[:, ax], L[ax])
+            x[:, ax][x[:, ax] >= L[ax]] = 0.0
+            box[ax] = L[ax]
+        else:
+            # non-periodic axis: a period much longer than the data and the search reach
+            span = max(x[:, ax].max(), L[ax]) - min(x[:, ax].min(), 0.0)
+            x[:, ax] -= min(x[:, ax].min(), 0.0)
+            box[ax] = 3.0 * span + 4.0 * reach + 1.0
+    return cKDTree(x, boxsize=box), x
+
+
+def contacts_from_geometry(centres, radius, lo, hi, periodic=(True, True, False), tol=CONTACT_TOL,
+                           return_gaps=False):
+    """Contacts of a geometric packing: pairs with gap < ``tol`` × mean diameter.
+
+    Parameters
+    ----------
+    centres : ndarray (N, 3)
+        Sphere centres [m].
+    radius : ndarray (N,) or float
+        Radii [m].
+    lo, hi : array-like (3,)
+        Box corners [m]; along periodic axes the period is ``hi − lo``.
+    periodic : sequence of 3 bool
+        Periodic axes; branch vectors use the minimum image along them, and pairs
+        across a non-periodic face are never formed.
+    tol : float
+        Relative gap tolerance: a pair (i, j) is a contact if
+        ``|x_j − x_i| − (r_i + r_j) < tol · mean(2 r)``.
+    return_gaps : bool
+        Also return the gaps [m] and branch vectors ``x_j − x_i`` [m].
+
+    Returns
+    -------
+    pairs : ndarray (M, 2) int
+        ``i < j``.
+    normals : ndarray (M, 3)
+        Unit vectors from i to j.
+    gaps, branch : ndarray (M,), (M, 3), only with ``return_gaps``
+    """
+    c = np.asarray(centres, dtype=float)
+    n = len(c)
+    r = np.broadcast_to(np.asarray(radius, dtype=float), (n,))
+    if n < 2:
+        z = np.zeros((0, 2), int), np.zeros((0, 3))
+        return z + ((np.zeros(0), np.zeros((0, 3))) if return_gaps else ())
+    dm = 2.0 * float(np.mean(r))
+    reach = 2.0 * float(np.max(r)) + abs(tol) * dm
+    L = np.asarray(hi, float) - np.asarray(lo, float)
+    for ax in range(3):
+        if periodic[ax] and L[ax] <= 2 * reach:
+            raise ValueError(f"periodic axis {ax}: period {L[ax]:.3g} m is not larger than "
+                             f"twice the contact reach {reach:.3g} m")
+    tree, _ = _tree(c, lo, hi, periodic, reach)
+    pairs = tree.query_pairs(reach, output_type="ndarray")
+    if len(pairs) == 0:
+        pairs = np.zeros((0, 2), dtype=np.int64)
+    pairs = np.sort(pairs, axis=1)
+    b = minimum_image(c[pairs[:, 1]] - c[pairs[:, 0]], lo, hi, periodic)
+    dist = np.sqrt(np.einsum("ij,ij->i", b, b))
+    gap = dist - r[pairs[:, 0]] - r[pairs[:, 1]]
+    keep = gap < tol * dm
+    pairs, b, dist, gap = pairs[keep], b[keep], dist[keep], gap[keep]
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))       # deterministic order
+    pairs, b, dist, gap = pairs[order], b[order], dist[order], gap[order]
+    normals = b / dist[:, None]
+    if return_gaps:
+        return pairs.astype(np.int64), normals, gap, b
+    return pairs.astype(np.int64), normals
+
+
+def wall_contacts(centres, radius, lo, hi, tol=CONTACT_TOL, axes=(0, 1, 2)):
+    """Sphere–wall contacts with planar walls at the faces of ``[lo, hi]``.
+
+    Returns
+    -------
+    index : ndarray (K,) int
+        Sphere index.
+    face : ndarray (K,) int
+        ``2·axis + (0 for lo, 1 for hi)``.
+    normals : ndarray (K, 3)
+        Unit normals from the sphere centre towards the wall.
+    """
+    c = np.asarray(centres, float)
+    r = np.broadcast_to(np.asarray(radius, float), (len(c),))
+    dm = 2.0 * float(np.mean(r))
+    idx, face, nrm = [], [], []
+    for ax in axes:
+        for side, plane in ((0, lo[ax]), (1, hi[ax])):
+            gap = (c[:, ax] - plane if side == 0 else plane - c[:, ax]) - r
+            k = np.nonzero(gap < tol * dm)[0]
+            idx.append(k)
+            face.append(np.full(len(k), 2 * ax + side))
+            v = np.zeros((len(k), 3))
+            v[:, ax] = -1.0 if side == 0 else 1.0
+            nrm.append(v)
+    return np.concatenate(idx), np.concatenate(face), np.concatenate(nrm)
+
+
+def coordination(pairs, n_particles, remove_rattlers=False, min_contacts=2):
+    """Mean coordination number.
+
+    Parameters
+    ----------
+    pairs : ndarray (M, 2) int
+        Particle–particle contacts.
+    n_particles : int
+        Number of particles N.
+    remove_rattlers : bool
+        Remove, iteratively, the particles with fewer than ``min_contacts`` contacts
+        (and their contacts), and average over the remaining particles.
+    min_contacts : int
+        Threshold of the rattler criterion.
+
+    Returns
+    -------
+    float
+        ``2M/N``, or ``2M'/N'`` over non-rattlers (0 if none is left).
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if n_particles <= 0:
+        raise ValueError(f"n_particles={n_particles}: must be > 0")
+    if not remove_rattlers:
+        return 2.0 * len(pairs) / n_particles
+    alive = np.ones(n_particles, dtype=bool)
+    p = pairs
+    while True:
+        z = np.bincount(p.ravel(), minlength=n_particles)
+        bad = alive & (z < min_contacts)
+        if not np.any(bad):
+            break
+        alive &= ~bad
+        p = p[alive[p[:, 0]] & alive[p[:, 1]]]
+    na = int(alive.sum())
+    return 2.0 * len(p) / na if na else 0.0
+
+
+def rattlers(pairs, n_particles, min_contacts=2):
+    """Boolean mask of rattlers (iterative removal of particles with < ``min_contacts``)."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    alive = np.ones(n_particles, dtype=bool)
+    p = pairs
+    while True:
+        z = np.bincount(p.ravel(), minlength=n_particles)
+        bad = alive & (z < min_contacts)
+        if not np.any(bad):
+            return ~alive
+        alive &= ~bad
+        p = p[alive[p[:, 0]] & alive[p[:, 1]]]
+
+
+# --------------------------------------------------------------------------------------
+# fabric
+# --------------------------------------------------------------------------------------
+def fabric_tensor(normals):
+    """Fabric tensor ``A_ij = <n_i n_j>`` of unit contact normals (3×3, unit trace).
+
+    The normals are normalised here, so branch vectors may be passed; with no contact
+    the isotropic tensor I/3 is returned.
+    """
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    if len(n) == 0:
+        return np.eye(3) / 3.0
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    return np.einsum("ki,kj->ij", n, n) / len(n)
+
+
+def fabric_eps(A):
+    """Anisotropy ε = (15/4)(A_zz − 1/3) of the paper (A_zz = 1/3 + 4ε/15)."""
+    A = np.asarray(A, dtype=float)
+    return 15.0 / 4.0 * (A[..., 2, 2] - 1.0 / 3.0)
+
+
+def a_theta(cos_theta, eps):
+    """The paper's contact-normal density a(θ) = (1 − ε) + 3ε cos²θ (unit mean over the sphere)."""
+    c = np.asarray(cos_theta, dtype=float)
+    return (1.0 - eps) + 3.0 * eps * c * c
+
+
+def normal_histogram(normals, bins=20):
+    """Density of ``|cos θ| = |n_z|`` of the contact normals.
+
+    Because dΩ = dφ d(cos θ), an isotropic distribution has a flat density 1 on
+    [0, 1]; the paper's distribution has density :func:`a_theta` (ε).
+
+    Parameters
+    ----------
+    normals : ndarray (M, 3)
+    bins : int
+
+    Returns
+    -------
+    centres : ndarray (bins,)
+        Bin centres in ``|cos θ|``.
+    density : ndarray (bins,)
+        Normalised so that ∫_0^1 density d|cos θ| = 1.
+    """
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    c = np.abs(n[:, 2]) / np.linalg.norm(n, axis=1)
+    h, edges = np.histogram(c, bins=bins, range=(0.0, 1.0), density=True)
+    return 0.5 * (edges[1:] + edges[:-1]), h
+
+
+# --------------------------------------------------------------------------------------
+# pair correlation
+# --------------------------------------------------------------------------------------
+def radial_distribution(centres, lo, hi, periodic, r_max, bins=100):
+    """Radial distribution function g(r).
+
+    Reference particles closer than ``r_max`` to a non-periodic face are not used as
+    centres of shells (no edge correction needed); along periodic axes the minimum
+    image applies.
+
+    Parameters
+    ----------
+    centres : ndarray (N, 3) [m]
+    lo, hi : array-like (3,) [m]
+    periodic : sequence of 3 bool
+    r_max : float
+        Largest distance [m] (less than half of every periodic period).
+    bins : int
+
+    Returns
+    -------
+    r : ndarray (bins,)
+        Bin centres [m].
+    g : ndarray (bins,)
+    """
+    c = np.asarray(centres, dtype=float)
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    L = hi - lo
+    for ax in range(3):
+        if periodic[ax] and r_max >= 0.5 * L[ax]:
+            raise ValueError(f"r_max={r_max:.3g} m must be < half the period {0.5 * L[ax]:.3g} m (axis {ax})")
+    ref = np.ones(len(c), dtype=bool)
+    for ax in range(3):
+        if not periodic[ax]:
+            ref &= (c[:, ax] - lo[ax] >= r_max) & (hi[ax] - c[:, ax] >= r_max)
+    if not np.any(ref):
+        raise ValueError(f"r_max={r_max:.3g} m: no particle is farther than r_max from the non-periodic faces")
+    tree, x = _tree(c, lo, hi, periodic, r_max)
+    edges = np.linspace(0.0, r_max, bins + 1)
+    ref_tree = cKDTree(x[ref], boxsize=tree.boxsize)
+    counts = ref_tree.count_neighbors(tree, edges, cumulative=True).astype(float)
+    shell = np.diff(counts)                   # pairs with edges[k] < d <= edges[k+1]; self pairs drop out
+    rho = len(c) / np.prod(L)
+    vol = 4.0 / 3.0 * np.pi * (edges[1:] ** 3 - edges[:-1] ** 3)
+    g = shell / (ref.sum() * rho * vol)
+    return 0.5 * (edges[1:] + edges[:-1]), g
+
+
+# --------------------------------------------------------------------------------------
+# the Table I measures of a packing
+# --------------------------------------------------------------------------------------
+def wall_box(centres, radius, lo, hi, periodic):
+    """Box whose walls replace the periodic faces without overlapping any sphere.
+
+    Along periodic axes the faces move out to ``min(x − r)`` and ``max(x + r)``
+    (the paper's "plus almost one radius"); other faces stay.
+    """
+    c = np.asarray(centres, float)
+    r = np.broadcast_to(np.asarray(radius, float), (len(c),))
+    wlo = np.asarray(lo, float).copy()
+    whi = np.asarray(hi, float).copy()
+    for ax in range(3):
+        if periodic[ax]:
+            wlo[ax] = min(wlo[ax], float(np.min(c[:, ax] - r)))
+            whi[ax] = max(whi[ax], float(np.max(c[:, ax] + r)))
+    return wlo, whi
+
+
+def packing_summary(centres, radius, lo, hi, periodic, tol=CONTACT_TOL, bulk_margin=None):
+    """The measures of Table I, in the several readings reported in docs/packings.md.
+
+    Keys: ``phi_box`` (in ``[lo, hi]`` with periodic images), ``phi_walls`` (in the
+    box of :func:`wall_box`), ``phi_bulk`` (in the box shrunk by ``bulk_margin``,
+    default 2 mean diameters, on its non-periodic faces), ``k`` (all particles,
+    contacts across periodic faces included), ``k_walls`` (periodic contacts cut, as
+    when walls replace the periodic faces), ``k_nonrattler``, ``k_bulk`` (mean
+    contact number of the particles whose centre is in the bulk window), ``eps``
+    (all contacts), ``eps_walls``, ``eps_bulk`` (contacts between bulk particles),
+    ``A_zz``, ``n_contacts``, ``n_bulk``, ``rattler_fraction``, ``tol``,
+    ``bulk_margin_m``.
+    """
+    c = np.asarray(centres, float)
+    r = np.broadcast_to(np.asarray(radius, float), (len(c),))
+    n = len(c)
+    dm = 2.0 * float(np.mean(r))
+    margin = 2.0 * dm if bulk_margin is None else bulk_margin
+    pairs, nrm = contacts_from_geometry(c, r, lo, hi, periodic=periodic, tol=tol)
+    wlo, whi = wall_box(c, r, lo, hi, periodic)
+    pw, nw = contacts_from_geometry(c, r, wlo, whi, periodic=(False, False, False), tol=tol)
+    A = fabric_tensor(nrm)
+    Aw = fabric_tensor(nw)
+    # bulk window: away from every real boundary (floor, top, walls) by `margin`; along
+    # periodic axes the whole period is bulk
+    blo, bhi = bulk_window(lo, hi, margin, periodic)
+    # bulk particles: centre in the bulk window; their coordination counts all their
+    # contacts, the bulk fabric the contacts between two bulk particles
+    inb = np.all((c >= blo) & (c <= bhi), axis=1)
+    zc = np.bincount(pairs.ravel(), minlength=n)
+    both = inb[pairs[:, 0]] & inb[pairs[:, 1]] if len(pairs) else np.zeros(0, bool)
+    out = dict(
+        k_bulk=float(zc[inb].mean()) if np.any(inb) else float("nan"),
+        eps_bulk=float(fabric_eps(fabric_tensor(nrm[both]))) if np.any(both) else float("nan"),
+        n_bulk=int(inb.sum()),
+        phi_box=solid_fraction(c, r, lo, hi, periodic=periodic),
+        phi_walls=solid_fraction(c, r, wlo, whi),
+        phi_bulk=solid_fraction(c, r, lo, hi, window=(blo, bhi), periodic=periodic),
+        k=coordination(pairs, n),
+        k_walls=coordination(pw, n),
+        k_nonrattler=coordination(pairs, n, remove_rattlers=True),
+        rattler_fraction=float(rattlers(pairs, n).mean()),
+        eps=float(fabric_eps(A)),
+        eps_walls=float(fabric_eps(Aw)),
+        A_zz=float(A[2, 2]),
+        n_contacts=int(len(pairs)),
+        tol=float(tol),
+        bulk_margin_m=float(margin),
+    )
+    return out
