@@ -98,14 +98,15 @@ class Compact(Phase):
         if phi >= c.phi_target:
             c.record()
             self.stop(f"phi_target {c.phi_target:g} reached (φ = {phi:.4f}, p = {units.kPa(p):.1f} kPa)")
-        elif (it - self.hist[0][0] >= c.jam_window and phi - self.hist[0][1] < c.jam_dphi
-              and min(h[2] for h in self.hist) > 0.5 * c.p_cap):
-            # jammed: over a whole window the walls hardly moved and the pressure never
-            # relaxed below p_cap/2 (an unjammed assembly relaxes, and the walls speed up)
+        elif (it - self.hist[0][0] >= c.jam_window and min(h[2] for h in self.hist) > 0.5 * c.p_cap
+              and math.log(phi / self.hist[0][1]) < c.jam_fraction * c.jam_nominal):
+            # jammed: for a whole window the assembly carried more than p_cap/2 while it
+            # compacted by less than jam_fraction of what the unthrottled walls would impose
             c.record()
-            self.stop(f"jammed at φ = {phi:.4f} < phi_target {c.phi_target:g}: φ grew by "
-                      f"{phi - self.hist[0][1]:.2g} < {c.jam_dphi:g} in {it - self.hist[0][0]} steps "
-                      f"with p > {units.kPa(c.p_cap) / 2:g} kPa throughout (p_cap = {units.kPa(c.p_cap):g} kPa)")
+            self.stop(f"jammed at φ = {phi:.4f} < phi_target {c.phi_target:g}: volumetric strain "
+                      f"{math.log(phi / self.hist[0][1]):.2g} in {it - self.hist[0][0]} steps "
+                      f"(< {c.jam_fraction:g} × the nominal {c.jam_nominal:.2g}) with p > "
+                      f"{units.kPa(c.p_cap) / 2:g} kPa throughout (p_cap = {units.kPa(c.p_cap):g} kPa)")
         c.runner.maybe(self)
 
     def progress(self):
@@ -260,7 +261,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     wall0 = time.time()
     if resume:
         O.load(ckpt)
-        writer = RunWriter(out, kind="compress", resume=True)
+        writer = observe.fast_writer(RunWriter(out, kind="compress", resume=True))
         writer.truncate(O.iter)
         S.after_resume(O)
         meta = S.tag_json(O, "lab_compress")
@@ -289,7 +290,8 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
                "yade_version": yade_version(), "n_particles": len(spheres.ids)}
         prm.update(input_parameters(settled))
         prm.update(extra_parameters or {})
-        writer = RunWriter(out, kind="compress", parameters=prm, n_particles=len(spheres.ids))
+        writer = observe.fast_writer(RunWriter(out, kind="compress", parameters=prm,
+                                               n_particles=len(spheres.ids)))
         writer.write_particles(spheres.ids, spheres.radius)
         writer.set_box()
         O.tags["lab_phase"] = "compact"
@@ -299,8 +301,8 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     cfg = dict(phi_target=phi_target, p_cap=p_cap, rate=meta["rate"], record_phi=record_phi,
                max_record_steps=4000, relax_record_steps=1000, relax_min_steps=500,
                relax_max_steps=20000, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
-               dt_min=1e-3 * S.rayleigh_dt(O), jam_dphi=1e-4,
-               jam_window=int(max(10000, 2e-3 / (meta["rate"] * S.rayleigh_dt(O) * dt_safety))))
+               dt_min=1e-3 * S.rayleigh_dt(O), jam_fraction=0.1, jam_nominal=5e-3,
+               jam_window=int(max(2000, 5e-3 / (3.0 * meta["rate"] * O.dt))))
     phase_name = O.tags["lab_phase"]
     ctx = Context(O, writer, walls, spheres, meta["L0"], mu_compaction, cfg)
     ctx.phi_start = meta["phi0"]

@@ -343,3 +343,39 @@ def append(writer, O, obs):
             writer.append(k, step, t, v)
     writer.append("edges", step, t, obs["_faces"], group="box")
     writer.flush()
+
+
+def fast_writer(writer):
+    """Give a :class:`postprocess.h5md.RunWriter` an ``append`` with cached dataset handles.
+
+    Same file layout and semantics (one record per resize, created by the writer's own
+    ``_series``); it only skips the h5py group lookups of every call, which were a quarter
+    of a record's cost (~12 ms of ~45 ms for 19 series on a 2000-sphere scene).
+    """
+    cache = {}
+    orig_append = writer.append
+
+    def append(name, step, time, value, group="observables"):
+        key = (group, name)
+        h = cache.get(key)
+        if h is None:
+            orig_append(name, step, time, value, group=group)
+            g = writer._series(group, name)
+            cache[key] = (g["step"], g["time"], g["value"])
+            return
+        s, t, v = h
+        value = np.asarray(value, dtype=float)
+        if value.shape != v.shape[1:]:
+            raise ValueError(f"{name}: record shape {value.shape} != schema {v.shape[1:]}")
+        i = s.shape[0]
+        for ds, x in ((s, step), (t, time), (v, value)):
+            ds.resize(i + 1, axis=0)
+            ds[i] = x
+
+    def truncate(last_step):
+        cache.clear()
+        return type(writer).truncate(writer, last_step)
+
+    writer.append = append
+    writer.truncate = truncate
+    return writer

@@ -380,7 +380,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     wall0 = time.time()
     if resume:
         O.load(ckpt)
-        writer = RunWriter(out, kind="triaxial", resume=True)
+        writer = observe.fast_writer(RunWriter(out, kind="triaxial", resume=True))
         writer.truncate(O.iter)
         S.after_resume(O)
         meta = S.tag_json(O, "lab_triax")
@@ -411,7 +411,8 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         prm.update({k: v for k, v in prm_in.items() if k in ("packing", "N", "seed", "packing_file")})
         prm["N"] = len(spheres.ids)
         prm.update(extra_parameters or {})
-        writer = RunWriter(out, kind="triaxial", parameters=prm, n_particles=len(spheres.ids))
+        writer = observe.fast_writer(RunWriter(out, kind="triaxial", parameters=prm,
+                                               n_particles=len(spheres.ids)))
         writer.write_particles(spheres.ids, spheres.radius)
         writer.set_box()
         O.tags["lab_phase"] = "confine"

@@ -1,0 +1,113 @@
+"""Speed of the triaxial shear stage against a bare YADE loop with the same engines.
+
+    python benchmarks/bench_triaxial.py [--compressed runs/aniso-N2000-s1/hertz/compressed.h5]
+                                        [--P-kPa 800] [--I 1e-3] [--N 2000] [--repeat 2]
+
+1. runs the whole triaxial stage (:func:`yade_scripts.triaxial.run_triaxial`: confinement,
+   then the shear with control, recording and plateau detection) and takes the shear's
+   particle-steps per second from the product summary, and the steps from the start of
+   the shear to the q_T plateau onset;
+2. loads the confined state and runs the same engines *without* the stage's PyRunner
+   (walls at fixed goals: lateral stress −P, axial strain rate −ε̇), as many steps as the
+   shear took, in one ``O.run(n, True)``;
+3. prints both rates and the overhead ``1 − ours/bare`` (our control + recording cost).
+
+The bare loop is timed before and after the stage and averaged: the machine is shared,
+its speed drifts. Without ``--compressed`` a test scene of N spheres is made (a cloud
+pressed by the compression stage, tests/yade/scenes.py) in ``runs/bench/``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path[:0] = [ROOT, os.path.join(ROOT, "tests", "yade")]
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def bare_rate(confined, steps, P, rate):
+    """Particle-steps/s of the same engines without our PyRunner, from the confined state."""
+    from yade_scripts.yadeenv import import_yade
+    from yade_scripts import stage as S
+    yade = import_yade()
+    O = yade.O
+    O.load(confined)
+    O.engines = [e for e in O.engines if getattr(e, "label", "") != S.HOOK_LABEL]
+    t = S.find_engine(O, S.TSC_LABEL)
+    t.stressMask = 3
+    t.goal1 = t.goal2 = -P
+    t.goal3 = -rate
+    n = sum(1 for b in O.bodies if b.shape.__class__.__name__ == "Sphere")
+    t0 = time.time()
+    O.run(int(steps), True)
+    dt = time.time() - t0
+    return n * steps / dt, n
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--compressed", default=None)
+    ap.add_argument("--P-kPa", type=float, default=800.0)
+    ap.add_argument("--I", type=float, default=1e-3)
+    ap.add_argument("--N", type=int, default=2000)
+    ap.add_argument("--max-strain", type=float, default=0.1)
+    ap.add_argument("--out-dir", default=os.path.join(ROOT, "runs", "bench"))
+    a = ap.parse_args(argv)
+    from postprocess.h5md import Product
+    from yade_scripts.triaxial import run_triaxial
+    os.makedirs(a.out_dir, exist_ok=True)
+    comp = a.compressed
+    if comp is None:
+        comp = os.path.join(a.out_dir, f"compressed-N{a.N}.h5")
+        if not os.path.exists(comp):
+            from scenes import dense_scene
+            from yade_scripts.compress import run_compress
+            scene = os.path.join(a.out_dir, f"dense-N{a.N}.yade.gz")
+            dense_scene(scene, n=a.N, seed=1)
+            run_compress(scene, comp, quiet=True)
+    P = a.P_kPa * 1e3
+    out = os.path.join(a.out_dir, f"triax-bench-P{a.P_kPa:g}.h5")
+    confined = os.path.join(a.out_dir, "confined.yade.gz")
+    for f in (out, out + ".part", out + ".ckpt.yade.gz", out[:-3] + ".json"):
+        if os.path.exists(f):
+            os.remove(f)
+    # warm-up bare run needs the confined state: run the stage first, then bare twice around a rerun
+    run_triaxial(comp, out, P, inertial_number=a.I, max_strain=a.max_strain, quiet=True,
+                 confined_checkpoint=confined)
+    with Product(out) as p:
+        s, prm = p.summary, p.parameters
+        steps = p.series("stress")[0]
+    shear_steps = int(s["shear_steps_last_run"])
+    rate = float(prm["strain_rate"])
+    b1, n = bare_rate(confined, shear_steps, P, rate)
+    ours = float(s["particle_steps_per_second"])
+    b2, _ = bare_rate(confined, shear_steps, P, rate)
+    bare = 0.5 * (b1 + b2)
+    onset = int(s["yield_index"]) if "yield_index" in s else None
+    res = {"N": n, "P_kPa": a.P_kPa, "I": a.I, "shear_steps": shear_steps, "records": len(steps),
+           "steps_per_record": shear_steps / max(1, len(steps) - 1),
+           "ours_particle_steps_per_s": ours, "bare_particle_steps_per_s": bare,
+           "bare_runs": [b1, b2], "overhead": 1.0 - ours / bare,
+           "steps_to_plateau_onset": int(steps[onset] - steps[0]) if onset is not None else None,
+           "yield_reached": bool(s.get("yield_reached")), "stop_reason": s.get("stop_reason")}
+    print(f"N = {n}, P = {a.P_kPa:g} kPa, I = {a.I:g}: shear {shear_steps} steps, {len(steps)} records "
+          f"(every {res['steps_per_record']:.0f} steps)")
+    print(f"  triaxial stage (control + recording): {ours:10.4g} particle-steps/s")
+    print(f"  bare YADE loop, same engines:         {bare:10.4g} particle-steps/s "
+          f"(runs {b1:.4g}, {b2:.4g})")
+    print(f"  overhead: {100 * res['overhead']:.1f} %")
+    print(f"  steps from shear start to the q_T plateau onset: {res['steps_to_plateau_onset']} "
+          f"(plateau {'reached' if res['yield_reached'] else 'NOT reached'}; {res['stop_reason']})")
+    with open(os.path.join(a.out_dir, "bench_triaxial.json"), "w") as fh:
+        json.dump(res, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
