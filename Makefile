@@ -81,6 +81,45 @@ emt-test: | $(SETUP) ## EMT tests only (tests/emt, ~5 s)
 # --- end emt ---
 
 # --- packings (issue 4) ---
+# Powell deposition (aniso) and Jodrey-Tory (iso) packings, Table I, gravity settling (docs/packings.md).
+# `make table1` uses N = 16000 (the paper's) unless N is given on the command line.
+PACK_SRC    := postprocess/measures.py postprocess/h5md.py postprocess/schema.py
+TABLE1_N    := $(if $(filter command line environment,$(origin N)),$(N),16000)
+SETTLE_ARGS ?=
+.PHONY: packings table1 packing-bench settle
+
+runs/packings/aniso-N%-s$(SEED).h5: yade_scripts/powell.py $(PACK_SRC) | $(SETUP)
+	@mkdir -p $(@D)
+	$(PY) -m yade_scripts.powell --n $* --seed $(SEED) --out $@
+
+runs/packings/iso-N%-s$(SEED).h5: yade_scripts/jodrey_tory.py $(PACK_SRC) | $(SETUP)
+	@mkdir -p $(@D)
+	$(PY) -m yade_scripts.jodrey_tory --n $* --seed $(SEED) --out $@
+
+packings: runs/packings/aniso-N$(N)-s$(SEED).h5 runs/packings/iso-N$(N)-s$(SEED).h5 ## both packings at N, SEED
+
+runs/packings/table1-N$(TABLE1_N)-s$(SEED).json: runs/packings/aniso-N$(TABLE1_N)-s$(SEED).h5 runs/packings/iso-N$(TABLE1_N)-s$(SEED).h5 postprocess/table1.py postprocess/figures/fig_packing.py
+	$(PY) -m postprocess.table1 --aniso $(word 1,$^) --iso $(word 2,$^) --json $@
+
+table1: runs/packings/table1-N$(TABLE1_N)-s$(SEED).json ## Table I: both packings (N=16000 unless N=), JSON + drawings, printed beside the paper
+	@$(PY) -m postprocess.table1 --aniso runs/packings/aniso-N$(TABLE1_N)-s$(SEED).h5 \
+	  --iso runs/packings/iso-N$(TABLE1_N)-s$(SEED).h5 --json $< --no-figures
+
+packing-bench: | $(SETUP) ## generation time of both packings at N = 1000, 4000, 16000 and the scaling exponent
+	$(PY) benchmarks/bench_packing.py
+
+# settled state under gravity between rigid walls (+ settled.yade.gz for the compression stage)
+runs/$(PACKING)-N$(N)-s$(SEED)/settled.h5: runs/packings/$(PACKING)-N$(N)-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+	@mkdir -p $(@D)
+	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
+
+ifeq ($(suffix $(PACKING)),.h5)
+$(RUN)/settled.h5: $(PACKING_FILE) yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+	@mkdir -p $(@D)
+	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
+endif
+
+settle: $(RUN)/settled.h5 ## gravity settling of the packing (PACKING, N, SEED, MODEL)
 # --- end packings ---
 
 # --- triaxial (issue 5) ---
