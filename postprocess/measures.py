@@ -519,9 +519,10 @@ def packing_summary(centres, radius, lo, hi, periodic, tol=CONTACT_TOL, bulk_mar
     # bulk window: away from every real boundary (floor, top, walls) by `margin`; along
     # periodic axes the whole period is bulk
     blo, bhi = bulk_window(lo, hi, margin, periodic)
+    has_bulk = bool(np.all(bhi > blo))             # a box thinner than 2 margins has no bulk
     # bulk particles: centre in the bulk window; their coordination counts all their
     # contacts, the bulk fabric the contacts between two bulk particles
-    inb = np.all((c >= blo) & (c <= bhi), axis=1)
+    inb = np.all((c >= blo) & (c <= bhi), axis=1) if has_bulk else np.zeros(n, bool)
     zc = np.bincount(pairs.ravel(), minlength=n)
     both = inb[pairs[:, 0]] & inb[pairs[:, 1]] if len(pairs) else np.zeros(0, bool)
     out = dict(
@@ -530,7 +531,8 @@ def packing_summary(centres, radius, lo, hi, periodic, tol=CONTACT_TOL, bulk_mar
         n_bulk=int(inb.sum()),
         phi_box=solid_fraction(c, r, lo, hi, periodic=periodic),
         phi_walls=solid_fraction(c, r, wlo, whi),
-        phi_bulk=solid_fraction(c, r, lo, hi, window=(blo, bhi), periodic=periodic),
+        phi_bulk=(solid_fraction(c, r, lo, hi, window=(blo, bhi), periodic=periodic) if has_bulk
+                  else float("nan")),
         k=coordination(pairs, n),
         k_walls=coordination(pw, n),
         k_nonrattler=coordination(pairs, n, remove_rattlers=True),

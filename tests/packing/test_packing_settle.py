@@ -1,0 +1,162 @@
+"""Scene building and gravity settling in YADE (marked yade; small scenes)."""
+import itertools
+import math
+import os
+
+import numpy as np
+import pytest
+
+from postprocess import measures as ms
+
+D = 3e-4
+R = D / 2
+
+
+def _write_packing(path, centres, radius, edges, periodic, algorithm="lattice"):
+    from yade_scripts.powell import write_product
+    lo, hi = np.asarray(edges)[:, 0], np.asarray(edges)[:, 1]
+    summ = ms.packing_summary(centres, radius, lo, hi, periodic=periodic)
+    write_product(str(path), centres, radius, lo, hi, periodic,
+                  dict(algorithm=algorithm, N=len(radius), seed=0, D_mean=2 * float(np.mean(radius))), summ)
+    return str(path)
+
+
+def simple_cubic_stack(n=4, layers=4, periodic=True):
+    """Columns of touching spheres on the floor: statically stable under gravity."""
+    c = np.array([(i + 0.5, j + 0.5, k + 0.5) for i, j, k in itertools.product(range(n), range(n), range(layers))]) * D
+    edges = np.array([[0, n * D], [0, n * D], [0, layers * D]])
+    return c, np.full(len(c), R), edges, (periodic, periodic, False)
+
+
+@pytest.fixture
+def lattice_packing(tmp_path):
+    c, r, e, per = simple_cubic_stack()
+    return _write_packing(tmp_path / "sc.h5", c, r, e, per)
+
+
+@pytest.mark.yade
+def test_scene_walls_and_materials(lattice_packing):
+    from yade_scripts import scene
+    s = scene.build(lattice_packing)
+    O = s["O"]
+    faces = s["faces"]
+    pk = s["packing"]
+    # the periodic faces moved out to the outermost spheres; floor and top stay
+    assert np.allclose(faces[0], [0, 4 * D]) and np.allclose(faces[2], [0, 4 * D])
+    c, r = pk["centres"], pk["radius"]
+    assert np.all(c - r[:, None] >= faces[:, 0] - 1e-15) and np.all(c + r[:, None] <= faces[:, 1] + 1e-15)
+    mats = {m.label: m for m in O.materials}
+    assert mats["glass"].young == pytest.approx(2 * 17e9 * 1.2)
+    assert mats["glass"].poisson == pytest.approx(0.2)
+    assert math.tan(mats["glass"].frictionAngle) == pytest.approx(0.2)
+    assert mats["glass"].density == 2500 and mats["wall"].frictionAngle == 0.0
+    # the walls' inner faces as the recorder sees them
+    from yade_scripts import observe
+    assert np.allclose(observe.Walls.detect(O).faces(O), faces, atol=1e-15)
+    names = [type(e).__name__ for e in O.engines]
+    assert names[:3] == ["ForceResetter", "InsertionSortCollider", "InteractionLoop"]
+    assert "GlobalStiffnessTimeStepper" in names and names[-1] == "NewtonIntegrator"
+    lin = scene.build(lattice_packing, model="linear")
+    m = {m.label: m for m in lin["O"].materials}["glass"]
+    assert m.poisson == pytest.approx(2 * 0.8 / 1.8)
+    with pytest.raises(ValueError, match="model"):
+        scene.engines("dashpot")
+
+
+@pytest.mark.yade
+def test_powell_wall_placement_plus_almost_one_radius(tmp_path):
+    from yade_scripts import powell, scene
+    c, r, lo, hi = powell.generate(300, 3)
+    faces = scene.wall_faces(c, r, np.column_stack([lo, hi]), (True, True, False))
+    for ax in (0, 1):
+        assert -1.05 * R <= faces[ax, 0] <= -0.5 * R          # moved out by almost one radius
+        assert hi[ax] + 0.5 * R <= faces[ax, 1] <= hi[ax] + 1.05 * R
+    assert faces[2, 0] == 0.0 and faces[2, 1] == pytest.approx(np.max(c[:, 2] + r))
+
+
+@pytest.mark.yade
+def test_settle_lattice_reaches_equilibrium_and_loses_nothing(lattice_packing, tmp_path):
+    from postprocess.h5md import Product
+    from yade_scripts import settle
+    out = str(tmp_path / "run" / "settled.h5")
+    s = settle.run_settle(lattice_packing, out, max_steps=20000, min_steps=500, record_every=250, quiet=True)
+    assert s["converged"] and s["stop"] == "equilibrium"
+    assert s["unbalanced_force"] < settle.UB_TOL
+    assert os.path.exists(settle.checkpoint_path(out))
+    with Product(out) as p:
+        assert p.kind == "settle"
+        pos, edges, _ = p.last_positions()
+        ids, rad = p.particles()
+        assert len(pos) == len(rad) == 64 and np.all(np.isfinite(pos))
+        assert np.all(pos - rad[:, None] >= edges[:, 0] - 1e-4 * D)   # elastic overlaps only
+        assert np.all(pos + rad[:, None] <= edges[:, 1] + 1e-4 * D)
+        # columns: elastic shortening only, no rearrangement
+        pos0 = p.series("position", "particles")[2][0]
+        assert np.max(np.abs(pos - pos0)) < 1e-3 * D
+        st, _, ub = p.series("unbalanced_force")
+        assert st[-1] == s["steps"] and ub[-1] < settle.UB_TOL
+        _, _, k = p.series("coordination")
+        # the 48 loaded vertical contacts of the 16 columns, plus some of the 96 touching
+        # horizontal ones that YADE keeps as (force-free) interactions
+        assert 2 * 48 / 64 - 1e-9 <= k[-1] <= 2 * 144 / 64 + 1e-9
+        for name in ("kinetic_energy", "fabric_eps", "solid_fraction"):
+            assert p.has(name)
+    # the compression stage can load the checkpoint: six walls, the spheres
+    from yade_scripts import observe
+    from yade_scripts.yadeenv import import_yade
+    O = import_yade().O
+    O.load(settle.checkpoint_path(out))
+    assert len(observe.Spheres(O).ids) == 64
+    observe.Walls.detect(O)
+
+
+@pytest.mark.yade
+def test_settle_powell_loses_no_sphere(tmp_path):
+    """A deposited packing under gravity (N = 300): a bounded run keeps every sphere inside."""
+    from postprocess.h5md import Product
+    from yade_scripts import powell, settle
+    pk = str(tmp_path / "aniso.h5")
+    assert powell.main(["--n", "300", "--seed", "1", "--out", pk]) == 0
+    out = str(tmp_path / "settled.h5")
+    s = settle.run_settle(pk, out, max_steps=6000, min_steps=500, record_every=1000, quiet=True)
+    assert s["n_lost"] == 0
+    with Product(out) as p:
+        pos, edges, _ = p.last_positions()
+        _, rad = p.particles()
+        assert len(pos) == 300 and np.all(np.isfinite(pos))
+        assert np.all((pos >= edges[:, 0]) & (pos <= edges[:, 1]))
+        assert p.parameters["packing"] == "aniso" and p.parameters["N"] == 300
+
+
+@pytest.mark.yade
+def test_unstable_settle_stops_with_diagnosis(tmp_path):
+    """Two spheres overlapping by half a diameter explode: stop, say why, keep the .part readable."""
+    from postprocess.h5md import Product
+    from yade_scripts import settle
+    c, r, e, per = simple_cubic_stack(n=3, layers=2, periodic=False)
+    c[1, 0] = c[0, 0] + 0.5 * D                      # overlap of 0.5 D with sphere 0
+    c[1, 1] = c[0, 1]
+    c[1, 2] = c[0, 2]
+    pk = _write_packing(tmp_path / "bad.h5", c, r, e, per)
+    out = str(tmp_path / "settled.h5")
+    with pytest.raises(settle.SettleError, match="step"):
+        settle.run_settle(pk, out, max_steps=20000, min_steps=10, record_every=10, quiet=True)
+    assert not os.path.exists(out)
+    with Product(out + ".part") as p:
+        assert "unstable" in p.summary["stop"]
+
+
+def test_settle_validates_before_work(tmp_path):
+    from yade_scripts import settle
+    with pytest.raises(ValueError, match="packing="):
+        settle.check_args("nope.h5", "x.h5", "hertz", 1e-3, 1e-6, 10, 0, 1, 0.2)
+    good = tmp_path / "p.h5"
+    good.write_bytes(b"")
+    with pytest.raises(ValueError, match="model="):
+        settle.check_args(str(good), "x.h5", "spring", 1e-3, 1e-6, 10, 0, 1, 0.2)
+    with pytest.raises(ValueError, match="ub_tol="):
+        settle.check_args(str(good), "x.h5", "hertz", 0.0, 1e-6, 10, 0, 1, 0.2)
+    with pytest.raises(ValueError, match="min_steps="):
+        settle.check_args(str(good), "x.h5", "hertz", 1e-3, 1e-6, 10, 20, 1, 0.2)
+    with pytest.raises(SystemExit):
+        settle.main(["--packing", "nope.h5", "--out", "x.h5"])
