@@ -73,6 +73,7 @@ class Compact(Phase):
         self.tsc = ctx.tsc
         self.phi0 = ctx.phi_start
         self.hist = []
+        self.start = ctx.meta["iter0"]   # survives a resume (O.tags)
 
     def setup(self):
         t = self.tsc
@@ -90,6 +91,8 @@ class Compact(Phase):
         rate = c.rate * min(1.0, max(0.0, 1.0 - p / c.p_cap))
         self.tsc.goal1 = self.tsc.goal2 = self.tsc.goal3 = -rate
         it = c.O.iter
+        if p > 0.5 * c.p_cap and c.meta.get("creep_start") is None:
+            c.meta["creep_start"] = int(it)   # near jamming: from here on the assembly creeps
         self.hist.append((it, phi, p))
         while len(self.hist) > 2 and self.hist[1][0] <= it - c.jam_window:
             self.hist.pop(0)
@@ -107,6 +110,10 @@ class Compact(Phase):
                       f"{math.log(phi / self.hist[0][1]):.2g} in {it - self.hist[0][0]} steps "
                       f"(< {c.jam_fraction:g} × the nominal {c.jam_nominal:.2g}) with p > "
                       f"{units.kPa(c.p_cap) / 2:g} kPa throughout (p_cap = {units.kPa(c.p_cap):g} kPa)")
+        elif c.meta.get("creep_start") is not None and it - c.meta["creep_start"] >= c.max_steps:
+            c.record()
+            self.stop(f"creep step limit: {c.max_steps} steps since p first reached p_cap/2, at "
+                      f"φ = {phi:.4f} < phi_target {c.phi_target:g} (p = {units.kPa(p):.1f} kPa)")
         c.runner.maybe(self)
 
     def progress(self):
@@ -114,7 +121,9 @@ class Compact(Phase):
         phi = c.last_phi
         fphi = (phi - self.phi0) / max(1e-9, c.phi_target - self.phi0)
         fp = math.log1p(max(0.0, c.last_p) / 1e3) / math.log1p(c.p_cap / 1e3)
-        return max(0.0, min(1.0, max(fphi, fp)))
+        cs = c.meta.get("creep_start")
+        fs = 0.0 if cs is None else (c.O.iter - cs) / max(1, c.max_steps)
+        return max(0.0, min(1.0, max(fphi, 0.9 * fp, fs)))
 
     def status(self):
         c = self.ctx
@@ -216,7 +225,8 @@ class Context:
 
 def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0,
                  inertial_number=1e-3, p_cap=50e3, dt_safety=0.5, damping=0.2, record_phi=5e-4,
-                 ub_tol=0.01, checkpoint_seconds=180.0, progress_seconds=10.0, quiet=False,
+                 ub_tol=0.01, max_steps=20000, relax_max_steps=3000, checkpoint_seconds=180.0,
+                 progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True):
     """Run the compression stage; return the product path.
 
@@ -244,6 +254,12 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         Solid-fraction increment between records.
     ub_tol : float
         Unbalanced force that ends the relaxation.
+    max_steps : int
+        Step limit of the compaction once p has first reached p_cap/2: near jamming,
+        frictionless spheres creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴
+        steps (docs/dem.md).
+    relax_max_steps : int
+        Step limit of the relaxation.
     """
     if validate:
         PRM.validate_compress(phi_target, mu_compaction, inertial_number, model, dt_safety, p_cap)
@@ -300,12 +316,13 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     mu = meta["mu"]
     cfg = dict(phi_target=phi_target, p_cap=p_cap, rate=meta["rate"], record_phi=record_phi,
                max_record_steps=4000, relax_record_steps=1000, relax_min_steps=500,
-               relax_max_steps=20000, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
+               relax_max_steps=relax_max_steps, max_steps=max_steps, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
                dt_min=1e-3 * S.rayleigh_dt(O), jam_fraction=0.1, jam_nominal=5e-3,
                jam_window=int(max(2000, 5e-3 / (3.0 * meta["rate"] * O.dt))))
     phase_name = O.tags["lab_phase"]
     ctx = Context(O, writer, walls, spheres, meta["L0"], mu_compaction, cfg)
     ctx.phi_start = meta["phi0"]
+    ctx.meta = meta
     if resume and "/observables/solid_fraction" in writer.f:
         v = writer.f["/observables/solid_fraction/value"]
         if v.shape[0]:
@@ -315,6 +332,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     runner = S.Runner(O, "compress", ckpt, writer=writer, checkpoint_seconds=checkpoint_seconds,
                       progress_seconds=progress_seconds, quiet=quiet)
     ctx.runner = runner
+    runner.before_save = lambda: S.tag_json(O, "lab_compress", meta)  # creep_start survives a resume
     reasons = S.tag_json(O, "lab_reasons") or {}
     order = ["compact", "relax"]
     if not resume:
@@ -365,6 +383,8 @@ def main(argv=None):
                     help="inertial number at p_cap setting the compaction strain rate")
     ap.add_argument("--p-cap-kPa", type=float, default=50.0,
                     help="stop compaction at this mean pressure if phi_target is out of reach [kPa]")
+    ap.add_argument("--max-steps", type=int, default=20000,
+                    help="step limit of the compaction after p first reaches p_cap/2 (creep)")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -374,6 +394,7 @@ def main(argv=None):
         run_compress(a.settled, a.out, model=a.model, phi_target=a.phi_target,
                      mu_compaction=a.mu_compaction, inertial_number=a.inertial_number,
                      p_cap=units.from_kPa(a.p_cap_kPa), dt_safety=a.dt_safety, damping=a.damping,
+                     max_steps=a.max_steps,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     except PRM.ParameterError as e:
         print(f"compress: {e}", file=sys.stderr)
