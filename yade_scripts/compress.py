@@ -92,37 +92,48 @@ class Compact(Phase):
         self.tsc.goal1 = self.tsc.goal2 = self.tsc.goal3 = -rate
         it = c.O.iter
         if p > 0.5 * c.p_cap and c.meta.get("creep_start") is None:
-            c.meta["creep_start"] = int(it)   # near jamming: from here on the assembly creeps
-        self.hist.append((it, phi, p))
-        while len(self.hist) > 2 and self.hist[1][0] <= it - c.jam_window:
+            # near jamming: from here on the assembly creeps
+            c.meta["creep_start"], c.meta["creep_start_time"] = int(it), float(c.O.time)
+        # window of the jam test: the last stretch in which the unthrottled walls would have
+        # compacted by jam_nominal (in time, so the same for any time step)
+        t = float(c.O.time)
+        self.hist.append((it, t, phi, p))
+        while len(self.hist) > 2 and 3.0 * c.rate * (t - self.hist[1][1]) >= c.jam_nominal:
             self.hist.pop(0)
         if phi >= c.next_record_phi or it - c.last_record_iter >= c.max_record_steps:
             c.record()
         if phi >= c.phi_target:
             c.record()
             self.stop(f"phi_target {c.phi_target:g} reached (φ = {phi:.4f}, p = {units.kPa(p):.1f} kPa)")
-        elif (it - self.hist[0][0] >= c.jam_window and min(h[2] for h in self.hist) > 0.5 * c.p_cap
-              and math.log(phi / self.hist[0][1]) < c.jam_fraction * c.jam_nominal):
+        elif (3.0 * c.rate * (t - self.hist[0][1]) >= c.jam_nominal
+              and min(h[3] for h in self.hist) > 0.5 * c.p_cap
+              and math.log(phi / self.hist[0][2]) < c.jam_fraction * c.jam_nominal):
             # jammed: for a whole window the assembly carried more than p_cap/2 while it
             # compacted by less than jam_fraction of what the unthrottled walls would impose
             c.record()
             self.stop(f"jammed at φ = {phi:.4f} < phi_target {c.phi_target:g}: volumetric strain "
-                      f"{math.log(phi / self.hist[0][1]):.2g} in {it - self.hist[0][0]} steps "
+                      f"{math.log(phi / self.hist[0][2]):.2g} in {it - self.hist[0][0]} steps "
                       f"(< {c.jam_fraction:g} × the nominal {c.jam_nominal:.2g}) with p > "
                       f"{units.kPa(c.p_cap) / 2:g} kPa throughout (p_cap = {units.kPa(c.p_cap):g} kPa)")
-        elif c.meta.get("creep_start") is not None and it - c.meta["creep_start"] >= c.max_steps:
+        elif self.creep() >= c.creep_strain:
             c.record()
-            self.stop(f"creep step limit: {c.max_steps} steps since p first reached p_cap/2, at "
-                      f"φ = {phi:.4f} < phi_target {c.phi_target:g} (p = {units.kPa(p):.1f} kPa)")
+            self.stop(f"creep limit: since p first reached p_cap/2 ({it - c.meta['creep_start']} steps) the "
+                      f"unthrottled walls would have compacted by {self.creep():.3g} ≥ creep_strain "
+                      f"{c.creep_strain:g}; φ = {phi:.4f} < phi_target {c.phi_target:g} "
+                      f"(p = {units.kPa(p):.1f} kPa)")
         c.runner.maybe(self)
+
+    def creep(self):
+        """Volumetric strain the unthrottled walls would have imposed since the creep began."""
+        t0 = self.ctx.meta.get("creep_start_time")
+        return 0.0 if t0 is None else 3.0 * self.ctx.rate * (self.O.time - t0)
 
     def progress(self):
         c = self.ctx
         phi = c.last_phi
         fphi = (phi - self.phi0) / max(1e-9, c.phi_target - self.phi0)
         fp = math.log1p(max(0.0, c.last_p) / 1e3) / math.log1p(c.p_cap / 1e3)
-        cs = c.meta.get("creep_start")
-        fs = 0.0 if cs is None else (c.O.iter - cs) / max(1, c.max_steps)
+        fs = self.creep() / c.creep_strain
         return max(0.0, min(1.0, max(fphi, 0.9 * fp, fs)))
 
     def status(self):
@@ -225,7 +236,7 @@ class Context:
 
 def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0,
                  inertial_number=1e-3, p_cap=50e3, dt_safety=0.5, damping=0.2, record_phi=5e-4,
-                 ub_tol=0.01, max_steps=20000, relax_max_steps=3000, checkpoint_seconds=180.0,
+                 ub_tol=0.01, creep_strain=0.07, relax_max_steps=3000, checkpoint_seconds=180.0,
                  progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True):
     """Run the compression stage; return the product path.
@@ -254,10 +265,12 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         Solid-fraction increment between records.
     ub_tol : float
         Unbalanced force that ends the relaxation.
-    max_steps : int
-        Step limit of the compaction once p has first reached p_cap/2: near jamming,
-        frictionless spheres creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴
-        steps (docs/dem.md).
+    creep_strain : float
+        Limit of the compaction once p has first reached p_cap/2, as the volumetric strain
+        the unthrottled walls would have imposed meanwhile (a time limit in units of the
+        strain rate, the same for both contact models): near jamming frictionless spheres
+        creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴ steps (docs/dem.md);
+        0.07 is ~20 000 steps of the Hertz model at 50 kPa.
     relax_max_steps : int
         Step limit of the relaxation.
     """
@@ -292,6 +305,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         L0 = faces[:, 1] - faces[:, 0]
         PRM.validate_scene(L0, spheres.radius)
         mu = S.sphere_friction(O)
+        dropped = S.use_model(O, model)   # before the engines: reads the loaded law
         S.build_engines(O, walls, model, dt_safety=dt_safety, damping=damping)
         d = 2.0 * float(spheres.radius.mean())
         rho = float(np.sum(spheres.mass) / spheres.volume)
@@ -302,8 +316,9 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         prm = {"model": model, "phi_target": phi_target, "mu_compaction": mu_compaction, "mu": mu,
                "inertial_number_compaction": inertial_number, "p_cap": p_cap, "strain_rate": rate,
                "dt_safety": dt_safety, "damping": damping, "record_phi": record_phi,
-               "ub_tol": ub_tol, "gravity": 0.0, "input": os.path.abspath(src),
-               "yade_version": yade_version(), "n_particles": len(spheres.ids)}
+               "ub_tol": ub_tol, "creep_strain": creep_strain, "gravity": 0.0, "input": os.path.abspath(src),
+               "yade_version": yade_version(), "n_particles": len(spheres.ids),
+               "contacts_recreated": bool(dropped)}
         prm.update(input_parameters(settled))
         prm.update(extra_parameters or {})
         writer = observe.fast_writer(RunWriter(out, kind="compress", parameters=prm,
@@ -316,9 +331,8 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     mu = meta["mu"]
     cfg = dict(phi_target=phi_target, p_cap=p_cap, rate=meta["rate"], record_phi=record_phi,
                max_record_steps=4000, relax_record_steps=1000, relax_min_steps=500,
-               relax_max_steps=relax_max_steps, max_steps=max_steps, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
-               dt_min=1e-3 * S.rayleigh_dt(O), jam_fraction=0.1, jam_nominal=5e-3,
-               jam_window=int(max(2000, 5e-3 / (3.0 * meta["rate"] * O.dt))))
+               relax_max_steps=relax_max_steps, creep_strain=creep_strain, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
+               dt_min=1e-3 * S.rayleigh_dt(O), jam_fraction=0.1, jam_nominal=5e-3)
     phase_name = O.tags["lab_phase"]
     ctx = Context(O, writer, walls, spheres, meta["L0"], mu_compaction, cfg)
     ctx.phi_start = meta["phi0"]
@@ -383,8 +397,8 @@ def main(argv=None):
                     help="inertial number at p_cap setting the compaction strain rate")
     ap.add_argument("--p-cap-kPa", type=float, default=50.0,
                     help="stop compaction at this mean pressure if phi_target is out of reach [kPa]")
-    ap.add_argument("--max-steps", type=int, default=20000,
-                    help="step limit of the compaction after p first reaches p_cap/2 (creep)")
+    ap.add_argument("--creep-strain", type=float, default=0.07,
+                    help="compaction limit after p first reaches p_cap/2, as nominal volumetric strain")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -394,7 +408,7 @@ def main(argv=None):
         run_compress(a.settled, a.out, model=a.model, phi_target=a.phi_target,
                      mu_compaction=a.mu_compaction, inertial_number=a.inertial_number,
                      p_cap=units.from_kPa(a.p_cap_kPa), dt_safety=a.dt_safety, damping=a.damping,
-                     max_steps=a.max_steps,
+                     creep_strain=a.creep_strain,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     except PRM.ParameterError as e:
         print(f"compress: {e}", file=sys.stderr)

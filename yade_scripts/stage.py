@@ -366,3 +366,46 @@ def set_friction(O, mu):
     (``utils.setContactFriction``; walls keep theirs)."""
     from yade import utils
     utils.setContactFriction(math.atan(mu))
+
+
+_LAW_MODEL = {"Law2_ScGeom_MindlinPhys_Mindlin": "hertz", "Law2_ScGeom_FrictPhys_CundallStrack": "linear"}
+
+
+def loaded_model(O):
+    """Contact model of a loaded scene's engines (``"hertz"``, ``"linear"``) or None."""
+    for e in O.engines:
+        if e.__class__.__name__ == "InteractionLoop":
+            for law in e.lawDispatcher.functors:
+                if law.__class__.__name__ in _LAW_MODEL:
+                    return _LAW_MODEL[law.__class__.__name__]
+    return None
+
+
+def use_model(O, model):
+    """Make a loaded scene's materials and contacts those of ``model``.
+
+    The settled checkpoint is shared by both models and FrictMat's ``poisson`` means ν for
+    Hertz–Mindlin but k_t/k_n for the linear law (``scene.poisson_parameter``); so the
+    materials get the model's value, and if the scene was run with the other model its
+    contacts (whose physics objects belong to that model) are dropped and recreated by the
+    collider at the next step — the compression starts frictionless anyway.
+
+    Returns
+    -------
+    bool
+        True if the contacts were dropped.
+    """
+    try:
+        from yade_scripts.scene import poisson_parameter
+        pois = poisson_parameter(model)
+    except ImportError:
+        pois = None
+    if pois is not None:
+        for m in O.materials:
+            if m.__class__.__name__ == "FrictMat":
+                m.poisson = pois
+    old = loaded_model(O)
+    if old is not None and old != model:
+        O.interactions.clear()
+        return True
+    return False

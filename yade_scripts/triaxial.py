@@ -362,8 +362,8 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     from yade_scripts.compress import input_checkpoint, input_parameters
     src = input_checkpoint(compressed)
     prm_in = input_parameters(compressed)
-    if model is None:
-        model = prm_in.get("model") or _product_model(compressed) or "hertz"
+    if model is None:  # the compressed product's
+        model = _input_model(compressed) or "hertz"
     if validate:
         PRM.validate_triaxial(P, inertial_number, model, dt_safety=dt_safety, max_strain=max_strain,
                               record_strain=record_strain)
@@ -393,6 +393,10 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         spheres = observe.Spheres(O)
         faces = walls.faces(O)
         PRM.validate_scene(faces[:, 1] - faces[:, 0], spheres.radius)
+        if S.use_model(O, model):
+            raise PRM.ParameterError(f"model={model!r} but {src} was compressed with "
+                                     f"{S.loaded_model(O)!r}; use MODEL={S.loaded_model(O)} or "
+                                     f"recompress")
         S.build_engines(O, walls, model, dt_safety=dt_safety, damping=damping)
         d = 2.0 * float(spheres.radius.mean())
         rho = float(np.sum(spheres.mass) / spheres.volume)
@@ -499,7 +503,14 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     return path
 
 
-def _product_model(path):
+def _input_model(path):
+    h5 = path if path.endswith(".h5") else path[: -len(".yade.gz")] + ".h5"
+    if os.path.exists(h5):
+        from postprocess.h5md import Product
+        with Product(h5) as p:
+            m = p.parameters.get("model")
+        if m in PRM.MODELS:
+            return m
     d = os.path.basename(os.path.dirname(os.path.abspath(path)))
     return d if d in PRM.MODELS else None
 
