@@ -33,7 +33,7 @@ import numpy as np
 
 from postprocess import units
 from yade_scripts import params as PRM
-from yade_scripts.stage import Phase
+from yade_scripts.stage import Instability, Interrupted, Phase
 
 #: the product's checkpoint for the next stage, and the stage's own resume checkpoint
 def checkpoint_paths(out):
@@ -413,6 +413,11 @@ def main(argv=None):
     except PRM.ParameterError as e:
         print(f"compress: {e}", file=sys.stderr)
         return 2
+    except Instability as e:
+        print(f"compress: UNSTABLE: {e}", file=sys.stderr)
+        return 3
+    except Interrupted:
+        return 130  # checkpointed; the message is printed
     return 0
 
 

@@ -35,7 +35,7 @@ import numpy as np
 from postprocess import conventions as C
 from postprocess import units
 from yade_scripts import params as PRM
-from yade_scripts.stage import Instability, Phase
+from yade_scripts.stage import Instability, Interrupted, Phase
 
 VTK_LABEL = "lab_vtk"
 
@@ -635,6 +635,11 @@ def main(argv=None):
     except PRM.ParameterError as e:
         print(f"triaxial: {e}", file=sys.stderr)
         return 2
+    except Instability as e:
+        print(f"triaxial: UNSTABLE: {e}", file=sys.stderr)
+        return 3
+    except Interrupted:
+        return 130  # checkpointed; the message is printed
     return 0
 
 
