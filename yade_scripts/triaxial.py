@@ -126,10 +126,12 @@ class Shear(Phase):
         sig, faces = c.wall_stress()
         c.check_finite(sig)
         t = c.tsc
-        # constant mean pressure: σ_xx + σ_yy + σ_zz = −3P with σ_xx = σ_yy (tension-positive)
-        t.goal1 = t.goal2 = 0.5 * (-3.0 * c.P - sig[2, 2])
         p = -np.trace(sig) / 3.0
         dev = (p - c.P) / c.P
+        # constant mean pressure: σ_xx + σ_yy + σ_zz = −3P with σ_xx = σ_yy (tension-positive),
+        # plus a slow integral term that removes the servo's steady lag (+0.18 % of P without)
+        c.meta["p_integral"] = c.meta.get("p_integral", 0.0) + c.p_gain * 1.5 * (p - c.P)
+        t.goal1 = t.goal2 = 0.5 * (-3.0 * c.P - sig[2, 2]) + c.meta["p_integral"]
         c.pstats_add(dev)
         L = faces[:, 1] - faces[:, 0]
         eps = np.log(L / c.L0)
@@ -321,7 +323,7 @@ def _install_vtk(O, prefix):
 
 def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety=0.5, damping=0.2,
                  record_strain=1e-3, max_strain=0.1, plateau_margin=0.01, control_every=10,
-                 p_tol=0.05, vtk=(), checkpoint_seconds=180.0, progress_seconds=10.0, quiet=False,
+                 p_tol=0.05, p_gain=0.05, vtk=(), checkpoint_seconds=180.0, progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True, summary_json=None, confined_checkpoint=None):
     """Confine to ``P`` and shear at constant mean pressure; return the product path.
 
@@ -352,6 +354,8 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         Steps between two updates of the lateral stress goals.
     p_tol : float
         Relative deviation of p from P that stops the run as unstable.
+    p_gain : float
+        Integral gain of the lateral-stress control (per tick, on 3/2 (p − P)).
     vtk : sequence of float
         Deviatoric strains of the VTK snapshots.
     summary_json : str, optional
@@ -407,7 +411,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         prm = {"P": P, "inertial_number": inertial_number, "model": model, "strain_rate": rate,
                "dt_safety": dt_safety, "damping": damping, "record_strain": record_strain,
                "max_strain": max_strain, "plateau_margin": plateau_margin,
-               "control_every": control_every, "p_tol": p_tol, "mu": meta["mu"], "gravity": 0.0,
+               "control_every": control_every, "p_tol": p_tol, "p_gain": p_gain, "mu": meta["mu"], "gravity": 0.0,
                "mean_diameter": d, "density": rho, "input": os.path.abspath(src),
                "vtk_strains": list(vtk) or "none", "yade_version": yade_version(),
                "n_particles": len(spheres.ids), "packing": "unknown", "N": len(spheres.ids),
@@ -424,11 +428,12 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     spheres = observe.Spheres(O)
     cfg = dict(P=P, rate=meta["rate"], mu=meta["mu"], record_strain=record_strain, max_strain=max_strain,
                plateau_margin=plateau_margin, plateau_every=5, plateau_min_records=40,
-               control_every=control_every, p_tol=p_tol, p_tol_after=0.0, ke_max=0.05, ub_max=5.0,
+               control_every=control_every, p_tol=p_tol, p_gain=p_gain, p_tol_after=0.0, ke_max=0.05, ub_max=5.0,
                ub_tol=0.01, confine_tol=0.005, confine_min_steps=500, confine_max_steps=400000,
                expected_strain=max_strain, dt_min=0.0, dt_ref=float("nan"))
     ctx = Context(O, writer, walls, spheres, cfg)
     ctx.ps = meta["pstats"]
+    ctx.meta = meta
     ctx.tsc = S.find_engine(O, S.TSC_LABEL)
     runner = S.Runner(O, "triaxial", ckpt, writer=writer, checkpoint_seconds=checkpoint_seconds,
                       progress_seconds=progress_seconds, quiet=quiet)
