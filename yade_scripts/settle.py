@@ -15,7 +15,17 @@ g = 9.81 m/s² is switched on along −z and the scene runs until it is static:
 * **instability** (stops with a diagnosis, exit status 2, the ``.part`` product kept
   readable): a NaN position, a sphere whose centre leaves the walls' box, or a kinetic
   energy above ``m g H`` (more than all the potential energy the box could release);
-* **step limit** ``max_steps``: the product is written with ``converged = False``.
+* **step limit** ``max_steps``: the product is written with ``converged = False`` and a
+  warning is printed.
+
+Why the default step limit is short (50 000 steps): a Powell deposit with μ = 0.2 is
+stable sphere by sphere but creeps as a whole once its periodic faces become walls
+(docs/packings.md, "Settling"); the collapse runs on the gravitational time scale
+√(2D/g) ≈ 8 ms per diameter of fall, while glass stiffness makes Δt ≈ 5e-8 s, so full
+static equilibrium takes millions of steps (hours at N = 16 000). The next stage
+compresses the packing to ≥ 100 kPa, a thousand times the ≈ 0.1 kPa of self-weight, so
+the default settles for a bounded time and says so; ``SETTLE_ARGS="--max-steps 4000000"``
+runs it to equilibrium.
 
 Outputs: ``<out>`` (HDF5, kind ``settle``: radii, initial and settled positions, wall
 faces, time series of unbalanced force, kinetic energy, coordination, fabric, ε, φ,
@@ -41,7 +51,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 UB_TOL = 1e-3
 KE_TOL = 1e-6
 MIN_STEPS = 2000
-MAX_STEPS = 400_000
+MAX_STEPS = 50_000  # see the module docstring: bounded settling
 RECORD_EVERY = 500
 DAMPING = 0.2
 
