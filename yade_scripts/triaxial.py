@@ -32,6 +32,11 @@ import time
 
 import numpy as np
 
+if __package__ in (None, ""):  # run as a file (``yade -n -x``, yade-batch): the repo on sys.path
+    _f = globals().get("__file__", "")
+    _f = _f if _f.endswith(".py") else (sys.argv[0] if sys.argv else "")  # yade -x: __file__ is yade
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(_f))))
+
 from postprocess import conventions as C
 from postprocess import units
 from yade_scripts import params as PRM
