@@ -127,7 +127,9 @@ def main(argv=None):
             print(" ".join(mk))
             print(" ".join(tx))
             continue
-        for cmd in (mk, tx):
+        # an existing compressed state is reused as it is (no staleness check): every
+        # setting of one (packing, N, seed, model) must start from the same state
+        for cmd in ((tx,) if os.path.exists(compressed(s)) else (mk, tx)):
             r = subprocess.run(cmd)
             if r.returncode != 0:
                 failed.append((tag(s), s["P"], " ".join(cmd), r.returncode))
