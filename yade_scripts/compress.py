@@ -6,14 +6,16 @@
 Protocol (docs/dem.md, "Compression"):
 
 1. *compact* — all six walls move at one strain rate (TriaxialStressController,
-   ``stressMask=0``, ``internalCompaction=False``), gravity off, until the solid fraction
-   reaches ``phi_target`` or the assembly jams (φ stops growing while p is near
-   ``p_cap``; the wall rate is scaled by ``1 − p/p_cap`` so the pressure stays below
-   ``p_cap`` and the assembly rearranges quasi-statically). φ = 0.64 is beyond the
-   jamming point of μ = 0.2 spheres in a walled box; then the φ reached is reported. The friction is lowered to ``mu_compaction`` meanwhile (default 0,
-   the reduced-friction compaction of YADE's triaxial examples, e.g.
-   ``examples/triax-tutorial/script-session1.py``), and restored before the product is
-   written.
+   ``stressMask=0``, ``internalCompaction=False``), gravity off, with the friction lowered
+   to ``mu_compaction`` (default 0: the reduced-friction compaction of YADE's triaxial
+   examples, ``examples/triax-tutorial/script-session1.py``). The wall rate is scaled by
+   ``max(0, 1 − p/p_cap)`` so that the pressure stays below ``p_cap`` and the assembly
+   rearranges instead of building a dynamic pressure. Ends at φ ≥ ``phi_target``, or
+   *jammed* (over a window in which the unthrottled walls would compact by 0.5 %, p stayed
+   above p_cap/2 and φ grew by less than a tenth of that), or at the *creep limit*
+   (``creep_strain`` of nominal volumetric strain since p first reached p_cap/2). In a
+   walled box φ = 0.64 is out of reach even for frictionless spheres (docs/dem.md); the
+   φ reached is reported.
 2. *relax* — walls stop; the assembly relaxes until the unbalanced force is small.
 3. friction restored to the material's μ, a last record, the checkpoint
    ``compressed.yade.gz`` for the triaxial stage, and the product ``compressed.h5``.
