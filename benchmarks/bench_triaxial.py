@@ -10,7 +10,9 @@
 2. loads the confined state and runs the same engines *without* the stage's PyRunner
    (walls at fixed goals: lateral stress −P, axial strain rate −ε̇), as many steps as the
    shear took, in one ``O.run(n, True)``;
-3. prints both rates and the overhead ``1 − ours/bare`` (our control + recording cost).
+3. prints both rates and the overhead ``1 − ours/bare`` (our control + recording cost), and
+   the fraction of the shear's wall time spent inside the stage's PyRunner (measured by the
+   stage itself: the noise-free part of the overhead).
 
 The bare loop is timed before and after the stage and averaged: the machine is shared,
 its speed drifts. Without ``--compressed`` a test scene of N spheres is made (a cloud
@@ -94,6 +96,7 @@ def main(argv=None):
            "steps_per_record": shear_steps / max(1, len(steps) - 1),
            "ours_particle_steps_per_s": ours, "bare_particle_steps_per_s": bare,
            "bare_runs": [b1, b2], "overhead": 1.0 - ours / bare,
+           "hook_fraction": float(s["shear_hook_seconds_last_run"]) / float(s["shear_seconds_last_run"]),
            "steps_to_plateau_onset": int(steps[onset] - steps[0]) if onset is not None else None,
            "yield_reached": bool(s.get("yield_reached")), "stop_reason": s.get("stop_reason")}
     print(f"N = {n}, P = {a.P_kPa:g} kPa, I = {a.I:g}: shear {shear_steps} steps, {len(steps)} records "
@@ -101,7 +104,9 @@ def main(argv=None):
     print(f"  triaxial stage (control + recording): {ours:10.4g} particle-steps/s")
     print(f"  bare YADE loop, same engines:         {bare:10.4g} particle-steps/s "
           f"(runs {b1:.4g}, {b2:.4g})")
-    print(f"  overhead: {100 * res['overhead']:.1f} %")
+    print(f"  overhead: {100 * res['overhead']:.1f} % (wall clock, ± the machine's drift: compare the two bare runs)")
+    print(f"  time inside the stage's PyRunner (control, records, plateau checks): "
+          f"{100 * res['hook_fraction']:.1f} % of the shear's wall time")
     print(f"  steps from shear start to the q_T plateau onset: {res['steps_to_plateau_onset']} "
           f"(plateau {'reached' if res['yield_reached'] else 'NOT reached'}; {res['stop_reason']})")
     with open(os.path.join(a.out_dir, "bench_triaxial.json"), "w") as fh:

@@ -57,11 +57,14 @@ def hook():
     if _RESTORE_STIFFNESS_INTERVAL is not None:
         find_engine(ph.O, TSC_LABEL).stiffnessUpdateInterval = _RESTORE_STIFFNESS_INTERVAL
         _RESTORE_STIFFNESS_INTERVAL = None
+    t0 = time.perf_counter()
     try:
         ph.tick()
     except BaseException as e:  # noqa: BLE001 - must reach the main thread
         ph.error = e
         ph.O.pause()
+    finally:
+        ph.hook_seconds += time.perf_counter() - t0   # our Python cost, for the benchmark
 
 
 class Phase:
@@ -86,6 +89,7 @@ class Phase:
         self.error = None
         self.want_checkpoint = False
         self.runner = None
+        self.hook_seconds = 0.0
 
     def tick(self):
         raise NotImplementedError

@@ -491,7 +491,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     t_shear, it_shear = time.time(), O.iter
     reasons["shear"] = runner.run(sh)
     meta["shear_timing"] = {"steps": int(O.iter - it_shear), "seconds": time.time() - t_shear,
-                            "resumed": bool(resume)}
+                            "hook_seconds": sh.hook_seconds, "resumed": bool(resume)}
     S.tag_json(O, "lab_reasons", reasons)
     if not quiet:
         print(f"[triaxial:shear] {reasons['shear']}", file=sys.stderr, flush=True)
@@ -570,6 +570,7 @@ def _summary(ctx, meta, reasons, wall0):
          "yield_reached": bool(reached),
          "shear_steps_last_run": meta.get("shear_timing", {}).get("steps"),
          "shear_seconds_last_run": meta.get("shear_timing", {}).get("seconds"),
+         "shear_hook_seconds_last_run": meta.get("shear_timing", {}).get("hook_seconds"),
          "particle_steps_per_second": (meta["shear_timing"]["steps"] * ctx.spheres.ids.size
                                        / meta["shear_timing"]["seconds"]) if meta.get("shear_timing") else None}
     if yp is not None:
