@@ -27,6 +27,10 @@ RANGES = {
     "record_strain": (1.0e-5, 0.05, "1", "deviatoric strain between two records"),
 }
 
+#: inertial number above which the shear is no longer quasi-static: the strength it
+#: measures is rate-dependent (docs/study.md charts q/p against I)
+I_QUASI_STATIC = 3.0e-3
+
 #: smallest box edge in mean particle diameters (wall layering dominates below it)
 MIN_BOX_DIAMETERS = 4.0
 #: solid fraction below which the spheres are too few for their box
@@ -50,6 +54,20 @@ def _in_range(name, value, lo=None, hi=None):
         raise ParameterError(f"{name}={value!r} [{unit}] is outside the allowed range "
                              f"{lo:g} ≤ {name} ≤ {hi:g} ({why})")
     return v
+
+
+def quasi_static_warning(inertial_number):
+    """The warning to print when ``inertial_number`` exceeds :data:`I_QUASI_STATIC`, else ``None``.
+
+    Such a run is allowed (a study needs it) but its q/p overestimates the
+    quasi-static strength; docs/study.md gives the measured overestimate against I.
+    """
+    I = float(inertial_number)
+    if I <= I_QUASI_STATIC:
+        return None
+    return (f"WARNING: inertial_number={I:g} > {I_QUASI_STATIC:g}: the shear is not quasi-static and "
+            f"q/p will overestimate the quasi-static yield strength (see docs/study.md, inertial number); "
+            f"use I <= {I_QUASI_STATIC:g}")
 
 
 def validate_model(model):

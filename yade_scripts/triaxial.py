@@ -376,6 +376,9 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     if validate:
         PRM.validate_triaxial(P, inertial_number, model, dt_safety=dt_safety, max_strain=max_strain,
                               record_strain=record_strain)
+        warning = PRM.quasi_static_warning(inertial_number)
+        if warning and not quiet:
+            print(f"[triaxial] {warning}", file=sys.stderr, flush=True)
     if not os.path.exists(src):
         raise FileNotFoundError(f"no compressed checkpoint {src} (make {compressed})")
     from yade_scripts.yadeenv import import_yade, yade_version
@@ -449,10 +452,6 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
                                      os.path.basename(out)[:-3] + "-"))
     ctx.vtk_pending = sorted(float(x) for x in vtk)
 
-    def save(phase):
-        S.tag_json(O, "lab_triax", meta)
-        runner.save_checkpoint(phase)
-
     runner.before_save = lambda: S.tag_json(O, "lab_triax", meta)  # p statistics survive a resume
 
     phase = O.tags["lab_phase"]
@@ -470,7 +469,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
         meta["confine"] = {"steps": int(O.iter - meta["iter0"]),
                            "phi": spheres.volume / float(np.prod(meta["L0"]))}
         phase = "shear"
-        save("shear")
+        runner.save_checkpoint("shear")
         if confined_checkpoint:
             S.save_atomic(O, confined_checkpoint)
     # -- shear --------------------------------------------------------------------------------
@@ -496,18 +495,20 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     if not quiet:
         print(f"[triaxial:shear] {reasons['shear']}", file=sys.stderr, flush=True)
     # -- results --------------------------------------------------------------------------------
-    obs = observe.state(O, walls, spheres, ctx.L0, ctx.mu, with_contacts=False)
     writer.append("position", O.iter, O.time, spheres.positions(), group="particles")
     summary = _summary(ctx, meta, reasons, wall0)
     writer.summary(**{k: v for k, v in summary.items() if v is not None})
+    # the JSON first: once the product has its final name, make takes the stage as done
+    from postprocess.h5md import _decode
+    prm_out = {k: _decode(v) for k, v in writer.f["/parameters"].attrs.items()}
+    js = summary_json or (out[:-3] + ".json")
+    with open(js + ".tmp", "w") as fh:
+        json.dump({"product": out, "parameters": _jsonable(prm_out), "summary": summary},
+                  fh, indent=1, default=_jsonable)
+    os.replace(js + ".tmp", js)
     path = writer.finish()
     if os.path.exists(ckpt):
         os.remove(ckpt)
-    js = summary_json or (path[:-3] + ".json")
-    with open(js + ".tmp", "w") as fh:
-        json.dump({"product": path, "parameters": _jsonable(_read_parameters(path)), "summary": summary},
-                  fh, indent=1, default=_jsonable)
-    os.replace(js + ".tmp", js)
     if not quiet:
         print(yield_line(summary, P), file=sys.stderr, flush=True)
     return path
@@ -523,12 +524,6 @@ def _input_model(path):
             return m
     d = os.path.basename(os.path.dirname(os.path.abspath(path)))
     return d if d in PRM.MODELS else None
-
-
-def _read_parameters(path):
-    from postprocess.h5md import Product
-    with Product(path) as p:
-        return p.parameters
 
 
 def _jsonable(v):
