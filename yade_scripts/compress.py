@@ -293,17 +293,11 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     yade = import_yade()
     O = yade.O
     final_ckpt, ckpt = checkpoint_paths(out)
-    resume = os.path.exists(ckpt) and os.path.exists(out + ".part")
     wall0 = time.time()
+    resumed = S.resume_interrupted(O, out, ckpt, "compress", "lab_compress", quiet=quiet)
+    resume = resumed is not None
     if resume:
-        O.load(ckpt)
-        writer = observe.fast_writer(RunWriter(out, kind="compress", resume=True))
-        writer.truncate(O.iter)
-        S.after_resume(O)
-        meta = S.tag_json(O, "lab_compress")
-        if not quiet:
-            print(f"[compress] resuming from {ckpt} at step {O.iter} (phase {O.tags['lab_phase']})",
-                  file=sys.stderr)
+        writer, meta = resumed
     else:
         O.load(src)
         walls = observe.Walls.detect(O)

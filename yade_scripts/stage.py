@@ -350,6 +350,34 @@ def after_resume(O):
     t.stiffnessUpdateInterval = 1
 
 
+def resume_interrupted(O, out, ckpt, kind, tag, quiet=False):
+    """Reload an interrupted stage, if it left its checkpoint ``ckpt`` and ``out.part``.
+
+    The product is reopened and cut back to the checkpoint's step (records written after
+    it are recomputed), the controller is made to continue smoothly (:func:`after_resume`)
+    and the stage's bookkeeping is read back from ``O.tags[tag]``.
+
+    Returns
+    -------
+    (writer, meta) or None
+        ``None`` if there is nothing to resume (a fresh start).
+    """
+    if not (os.path.exists(ckpt) and os.path.exists(out + ".part")):
+        return None
+    from postprocess.h5md import RunWriter
+    from yade_scripts import observe
+
+    O.load(ckpt)
+    writer = observe.fast_writer(RunWriter(out, kind=kind, resume=True))
+    writer.truncate(O.iter)
+    after_resume(O)
+    meta = tag_json(O, tag)
+    if not quiet:
+        print(f"[{kind}] resuming from {ckpt} at step {O.iter} (phase {O.tags['lab_phase']})",
+              file=sys.stderr)
+    return writer, meta
+
+
 def find_engine(O, label):
     for e in O.engines:
         if getattr(e, "label", "") == label:

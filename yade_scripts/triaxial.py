@@ -388,17 +388,11 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     yade = import_yade()
     O = yade.O
     ckpt = out + ".ckpt.yade.gz"
-    resume = os.path.exists(ckpt) and os.path.exists(out + ".part")
     wall0 = time.time()
+    resumed = S.resume_interrupted(O, out, ckpt, "triaxial", "lab_triax", quiet=quiet)
+    resume = resumed is not None
     if resume:
-        O.load(ckpt)
-        writer = observe.fast_writer(RunWriter(out, kind="triaxial", resume=True))
-        writer.truncate(O.iter)
-        S.after_resume(O)
-        meta = S.tag_json(O, "lab_triax")
-        if not quiet:
-            print(f"[triaxial] resuming from {ckpt} at step {O.iter} (phase {O.tags['lab_phase']})",
-                  file=sys.stderr)
+        writer, meta = resumed
     else:
         O.load(src)
         walls = observe.Walls.detect(O)
