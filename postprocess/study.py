@@ -232,7 +232,10 @@ def analyse(records, baseline=None, tol=0.02):
             for r in rows:
                 pts.append((r["wall_s"], abs(r["deviation"]) + r["deviation_err"]))
                 names.append((knob, r["value"]))
-        out[P] = {"seed_sd": sd, "knobs": knobs, "front": [names[i] for i in pareto_front(pts)]}
+        nr = sorted(os.path.relpath(os.path.dirname(r["path"]), "runs/study") for r in records
+                    if r["P"] == P and r["status"] != "ok")
+        out[P] = {"seed_sd": sd, "knobs": knobs, "front": [names[i] for i in pareto_front(pts)],
+                  "not_reached": nr}
     return out
 
 
@@ -243,14 +246,18 @@ def format_report(result, tol):
                      f"{res['seed_sd']:.4f})")
         for knob, rows in res["knobs"].items():
             lines.append(f"{knob}   (reference: {'baseline' if KNOBS[knob] is None else 'the most accurate value'})")
-            lines.append(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'shear s':>8}")
+            lines.append(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'shear s':>8} "
+                         f"{'p-steps':>9}")
             for r in rows:
                 lines.append(f"{str(r['value']):>10} {r['n']:>2} {r['q_over_p']:8.4f} {r['err']:7.4f} "
-                             f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f}"
-                             + ("  ref" if r["reference"] else ""))
+                             f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f} "
+                             f"{r['particle_steps']:9.2e}" + ("  ref" if r["reference"] else ""))
             best = cheapest_within(rows, tol)
             if best is not None and KNOBS[knob] is not None:
                 lines.append(f"  cheapest within {100 * tol:g} % (deviation + error bar): {knob} = {best['value']}")
+        bad = [r for r in res.get("not_reached", [])]
+        if bad:
+            lines.append("no q_T plateau within the strain limit (left out): " + ", ".join(bad))
         lines.append("Pareto front (cost vs |deviation| + error): "
                      + ", ".join(f"{k}={v}" for k, v in res["front"]))
     return "\n".join(lines)
