@@ -143,7 +143,12 @@ $(TRIAX).json: $(TRIAX).h5
 $(TRIAX).png: $(TRIAX).h5 postprocess/figures/fig_run.py
 	$(PY) -m postprocess.figures.fig_run $< --out $(TRIAX)
 
-triaxial: $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point
+.PHONY: check-params
+check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I before any stage runs
+	@$(PY) -m yade_scripts.params --P-kPa "$(P)" --N "$(N)" --packing "$(PACKING)" --seed "$(SEED)" \
+	  --model "$(MODEL)" --I "$(I)"
+
+triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point
 	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5
 
 triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)

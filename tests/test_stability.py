@@ -33,3 +33,24 @@ def test_too_few_particles_for_the_box_is_refused():
     r = [1.5e-4] * 60
     with pytest.raises(params.ParameterError, match="mean diameters"):
         params.validate_scene([9e-4, 9e-4, 9e-3], r)
+
+
+@pytest.mark.parametrize("argv, name", [
+    (["--P-kPa", "-1"], "P=-1 [kPa] is outside the allowed range 1 ≤ P ≤ 100000 kPa"),
+    (["--P-kPa", "abc"], "P='abc' [kPa] is not a number"),
+    (["--I", "0.5"], "inertial_number='0.5'"),
+    (["--model", "dem"], "model='dem' is unknown"),
+    (["--packing", "nope"], "packing='nope' is unknown"),
+    (["--N", "10"], "N='10'"),
+])
+def test_make_variables_checked_before_any_stage(argv, name, capsys):
+    """`make triaxial` runs this check first: a bad variable costs no packing, no YADE."""
+    base = {"--P-kPa": "800", "--N": "2000", "--packing": "aniso", "--seed": "1", "--model": "hertz", "--I": "1e-3"}
+    base.update(dict(zip(argv[::2], argv[1::2])))
+    assert params.main([x for kv in base.items() for x in kv]) == 2
+    assert name in capsys.readouterr().err
+
+
+def test_make_variables_good_defaults_pass():
+    assert params.main(["--P-kPa", "800", "--N", "2000", "--packing", "aniso", "--seed", "1",
+                        "--model", "hertz", "--I", "1e-3"]) == 0

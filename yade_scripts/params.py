@@ -189,3 +189,42 @@ def validate_scene(box_size, radii, solid_fraction=None):
                              f"{L.tolist()} m: the scene is too small for its box "
                              f"(allowed φ ≥ {MIN_SOLID_FRACTION:g})")
     return phi
+
+
+def main(argv=None):
+    """``python -m yade_scripts.params --P-kPa 800 ...``: check make's variables before any stage runs.
+
+    Exit status 2 with the parameter and its allowed range on the first bad value.
+    """
+    import argparse
+    import sys
+
+    from postprocess.units import from_kPa
+
+    ap = argparse.ArgumentParser(prog="python -m yade_scripts.params", description=main.__doc__.split("\n")[0])
+    ap.add_argument("--P-kPa", required=True)
+    ap.add_argument("--N", required=True)
+    ap.add_argument("--packing", required=True)
+    ap.add_argument("--seed", required=True)
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--I", required=True)
+    a = ap.parse_args(argv)
+    try:
+        lo, hi = RANGES["P"][0] / 1e3, RANGES["P"][1] / 1e3
+        try:
+            P_kPa = float(a.P_kPa)
+        except ValueError:
+            raise ParameterError(f"P={a.P_kPa!r} [kPa] is not a number; allowed {lo:g} ≤ P ≤ {hi:g} kPa") from None
+        if not lo <= P_kPa <= hi:
+            raise ParameterError(f"P={a.P_kPa} [kPa] is outside the allowed range {lo:g} ≤ P ≤ {hi:g} kPa "
+                                 f"({RANGES['P'][3]})")
+        P = from_kPa(P_kPa)
+        validate_triaxial(P, inertial_number=a.I, model=a.model, packing=a.packing, N=a.N, seed=a.seed)
+    except ParameterError as e:
+        print(f"make: bad parameter: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
