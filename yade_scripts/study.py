@@ -35,7 +35,7 @@ PLANS = {
              "seed": [1, 2, 3]},
     "quick": {"P": [800e3, 5000e3],
               "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4],
-              "N": [500, 1000, 2000],
+              "N": [500, 1000, 2000, 4000],
               "dt_safety": [0.35, 0.5, 0.8],
               "record_strain": [5e-4, 1e-3, 2e-3],
               "model": ["hertz", "linear"],
