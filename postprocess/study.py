@@ -179,9 +179,10 @@ def pareto_front(points):
 
 
 def cheapest_within(rows, tol):
-    """The cheapest row of :func:`convergence` whose |deviation| + its error bar ≤ tol."""
+    """The cheapest row (fewest particle-steps) of :func:`convergence` whose |deviation| + error ≤ tol."""
     ok = [r for r in rows if abs(r["deviation"]) + r["deviation_err"] <= tol]
-    return min(ok, key=lambda r: r["wall_s"] if np.isfinite(r["wall_s"]) else r["particle_steps"],
+    # cost in particle-steps: wall time on a shared core varies by 2x between runs
+    return min(ok, key=lambda r: r["particle_steps"] if np.isfinite(r["particle_steps"]) else r["wall_s"],
                default=None)
 
 
@@ -230,7 +231,7 @@ def analyse(records, baseline=None, tol=0.02):
             if KNOBS[knob] is None:
                 continue
             for r in rows:
-                pts.append((r["wall_s"], abs(r["deviation"]) + r["deviation_err"]))
+                pts.append((r["particle_steps"], abs(r["deviation"]) + r["deviation_err"]))
                 names.append((knob, r["value"]))
         nr = sorted(os.path.relpath(os.path.dirname(r["path"]), "runs/study") for r in records
                     if r["P"] == P and r["status"] != "ok")

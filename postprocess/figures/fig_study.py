@@ -1,6 +1,7 @@
 """Speed against accuracy of the DEM yield point: one panel per pressure (``make study``).
 
-x: wall-clock seconds of the shear stage; y: |deviation| of q/p (paper's q at the q_T
+x: cost of the shear stage in particle-steps (wall time on a shared core varies 2x between runs;
+the tables give it too); y: |deviation| of q/p (paper's q at the q_T
 plateau) from the converged value of the knob varied, with its error bar; one marker
 per knob; the Pareto front as a line; the accuracy target as a horizontal line.
 
@@ -25,7 +26,7 @@ LABELS = {"inertial_number": "inertial number I", "N": "spheres N", "dt_safety":
 def make_figure(study):
     """Figure from the ``study.json`` of :func:`postprocess.study.main` (loaded dict).
 
-    Line gids: ``knob:<knob>:<P kPa>`` (x = shear seconds, y = |deviation| in %),
+    Line gids: ``knob:<knob>:<P kPa>`` (x = particle-steps, y = |deviation| in %),
     ``front:<P kPa>``, ``tol:<P kPa>``.
     """
     analysis = study.get("analysis", {})
@@ -39,7 +40,7 @@ def make_figure(study):
         for knob, rows in res["knobs"].items():
             if knob not in MARKERS:
                 continue
-            x = np.array([r["wall_s"] for r in rows], float)
+            x = np.array([r["particle_steps"] for r in rows], float)
             y = 100 * np.abs([r["deviation"] for r in rows])
             e = 100 * np.array([r["deviation_err"] for r in rows], float)
             ln, = ax.plot(x, y, MARKERS[knob], ms=4, label=LABELS[knob], gid=f"knob:{knob}:{pk}")
@@ -58,7 +59,7 @@ def make_figure(study):
         ax.plot(fx, fy, "-", color="0.5", lw=0.8, label="Pareto front", gid=f"front:{pk}")
         ax.axhline(100 * tol, ls=":", color="k", lw=0.8, gid=f"tol:{pk}")
         ax.set_xscale("log")
-        ax.set_xlabel("shear-stage wall time [s]")
+        ax.set_xlabel("shear-stage cost [particle-steps]")
         ax.set_ylabel("|q/p − converged| / converged [%]\nq = (σ_xx − σ_zz)/2")
         ax.set_title(f"P = {pk} kPa", fontsize=8)
     axes[0][0].legend(fontsize=6)
