@@ -246,9 +246,8 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     w.append("edges", O.iter, O.time, faces, group="box")
     w.summary(**summ)
     ck = checkpoint_path(out)
-    tmp = ck[: -len(".yade.gz")] + ".tmp.yade.gz"
-    O.save(tmp)
-    os.replace(tmp, ck)
+    from yade_scripts.stage import save_atomic
+    save_atomic(O, ck)
     w.finish()
     if not quiet:
         print(f"[settle] {stop} at step {O.iter} ({summ['wall_time_s']:.1f} s): ub={summ['unbalanced_force']:.3g} "
