@@ -93,7 +93,7 @@ def _summary(path):
         return run.summary
 
 
-def convergence(records, knob, baseline, tol=0.02):
+def convergence(records, knob, baseline, tol=0.02, extra_err=0.0):
     """Deviation of q/p from the converged value as one knob varies, others at baseline.
 
     Parameters
@@ -106,6 +106,9 @@ def convergence(records, knob, baseline, tol=0.02):
         The baseline values of the other knobs (and ``P``, ``packing``).
     tol : float
         Accuracy target (relative) used to mark the settings within it.
+    extra_err : float
+        Added in quadrature to the error of single-seed values (the seed scatter, when
+        the knob changes the packing).
 
     Returns
     -------
@@ -128,7 +131,8 @@ def convergence(records, knob, baseline, tol=0.02):
     rows = []
     for value, g in groups.items():
         v = np.array([r["q_over_p"] for r in g])
-        err = float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float(g[0]["q_over_p_err"])
+        err = (float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1
+               else float(np.hypot(g[0]["q_over_p_err"], extra_err)))
         rows.append({"value": value, "q_over_p": float(v.mean()), "err": err, "n": len(v),
                      "wall_s": float(np.nanmean([r["wall_s"] for r in g])),
                      "particle_steps": float(np.nanmean([r["particle_steps"] for r in g]))})
@@ -213,18 +217,10 @@ def analyse(records, baseline=None, tol=0.02):
         sd = seed_scatter(records, b)
         knobs = {}
         for knob in KNOBS:
-            rows = convergence(records, knob, b, tol=tol)
+            extra = sd if knob == "N" and np.isfinite(sd) else 0.0
+            rows = convergence(records, knob, b, tol=tol, extra_err=extra)
             if len(rows) < 2:
                 continue
-            if knob == "N" and np.isfinite(sd):
-                ref = next(r for r in rows if r["reference"])
-                for r in rows:
-                    if r["n"] == 1:
-                        r["err"] = float(np.hypot(r["err"], sd))
-                for r in rows:
-                    r["deviation_err"] = 0.0 if r is ref else float(
-                        np.hypot(r["err"], ref["err"]) / abs(ref["q_over_p"]))
-                    r["within_tol"] = bool(abs(r["deviation"]) <= tol)
             knobs[knob] = rows
         pts, names = [], []
         for knob, rows in knobs.items():

@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from . import style
+from ..study import pareto_front
 from ._common import MissingInput, parser, run_main
 
 MARKERS = {"inertial_number": "o", "N": "s", "dt_safety": "^", "record_strain": "v"}
@@ -49,13 +50,8 @@ def make_figure(study):
                 ax.annotate(f"{r['value']:g}", (xi, yi), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
             pts += [(xi, yi + ei) for xi, yi, ei in zip(x, y, e)]
-        front = sorted(p for p in pts if np.isfinite(p[0]))
-        best, fx, fy = np.inf, [], []
-        for xi, yi in front:
-            if yi < best:
-                best = yi
-                fx.append(xi)
-                fy.append(yi)
+        front = pareto_front(pts)
+        fx, fy = [pts[i][0] for i in front], [pts[i][1] for i in front]
         ax.plot(fx, fy, "-", color="0.5", lw=0.8, label="Pareto front", gid=f"front:{pk}")
         ax.axhline(100 * tol, ls=":", color="k", lw=0.8, gid=f"tol:{pk}")
         ax.set_xscale("log")
