@@ -108,10 +108,6 @@ class RunWriter:
             raise SchemaError(f"cannot resume {f.filename}: schema_version {v} != {schema.SCHEMA_VERSION}")
 
     # -- static data -------------------------------------------------------------------------
-    def set_parameters(self, **kw):
-        for k, v in kw.items():
-            self.f[schema.PARAMETERS].attrs[k] = _attr_value(v)
-
     def write_particles(self, ids, radius):
         """Write the fixed particle datasets (ids and radii [m])."""
         g = self.f.require_group(schema.SPHERES)

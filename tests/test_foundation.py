@@ -154,6 +154,7 @@ def test_sign_conversion_triaxial_compression():
     q = conventions.deviator_q(sig_t)
     assert q == pytest.approx((axial - lateral) / 2) and q > 0  # paper's q, half the soil deviator
     assert conventions.deviator_q_soil(sig_t) == pytest.approx(axial - lateral)
+    assert conventions.stress_ratio(sig_t) == pytest.approx(q / ((2 * lateral + axial) / 3))
     np.testing.assert_allclose(conventions.compression_positive(sig_t), np.diag([lateral, lateral, axial]))
     # a stack of tensors and a vector of principal values give the same answers
     stack = np.stack([sig_t, 2 * sig_t])
