@@ -31,8 +31,14 @@ are unwrapped into one cube (centres in the periodic cell) inside walls that jus
 touch the outermost spheres: the box solid fraction drops below the periodic one, as
 the paper notes.
 
-Neighbour search: a Verlet list (cKDTree with periodic ``boxsize``, rebuilt when a
-sphere has moved more than half the skin), so a step costs O(N).
+Neighbour search: a Verlet list of the pairs closer than their own outer contact
+distance plus a skin (cKDTree with periodic ``boxsize``), rebuilt when a sphere has
+moved (Euclidean norm) more than half the skin. The skin adapts to the motion: wide
+(0.15 of the largest diameter) while the spheres move a lot early on, down to 0.005 of
+it once they barely move, so that late steps carry ~3.2 pairs per sphere instead of
+~5.3. A step is then two sparse products with the pair–sphere incidence matrix
+(branch vectors ``B^T x``, displacement sums ``B m``), O(N) and without ``np.add.at``
+or per-component ``bincount`` passes.
 
 Command line::
 
@@ -46,6 +52,7 @@ import sys
 import time
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 D_MEAN = 0.3e-3        #: mean diameter [m]
@@ -57,7 +64,10 @@ ALPHA = 1.0            #: relaxation factor of the Jacobi overlap removal
 BETA = 0.8             #: heavy-ball memory of the previous displacement (0: plain JT moves)
 GAP_TOL = 1e-5         #: stop when (s_out − s_in)/s_in < GAP_TOL (jammed)
 MAX_STEPS = 20000      #: step limit
-SKIN = 0.15            #: Verlet skin / largest diameter
+SKIN_MAX = 0.15        #: widest Verlet skin / largest (outer) diameter
+SKIN_MIN = 0.005       #: narrowest Verlet skin / largest (outer) diameter
+LIST_LIFE = 100        #: steps a Verlet list should last; sets the skin from the recent motion
+LIST_CHECK = 50        #: every so many steps of a list's life, narrow the skin if the motion allows
 #: contact tolerance for Jodrey–Tory packings / mean diameter (docs/packings.md): the
 #: contacts of the final state are the pairs that overlap at the outer diameter, gaps
 #: below (s_out/s_in − 1) D ≈ 4e-4 D at φ = 0.64; the next gaps are ≳ 1e-3 D
@@ -131,7 +141,8 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, phi_target=PHI_TARGET, 
     L : float
         Side of the periodic cell [m].
     info : dict
-        ``steps``, ``phi`` (periodic), ``stop`` (reason), ``gap`` ((s_out − s_in)/s_in).
+        ``steps``, ``phi`` (periodic), ``stop`` (reason), ``gap`` ((s_out − s_in)/s_in),
+        ``time_s`` (wall clock), ``list_builds`` (Verlet list builds).
     """
     check_args(n, seed, d_mean, spread, phi_target, max_steps, tau, alpha, beta)
     t0 = time.perf_counter()
@@ -148,33 +159,44 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, phi_target=PHI_TARGET, 
     s_out = (phi_start * L ** 3 / vol1) ** (1.0 / 3.0)
     s_max = (0.74 * L ** 3 / vol1) ** (1.0 / 3.0)
     s_target = (phi_target * L ** 3 / vol1) ** (1.0 / 3.0)
-    smax_sig = sig.max()
-    skin = SKIN * 2 * smax_sig * s_out                          # Verlet skin [scaled length]
-    pairs = None
-    x_ref = None
+    dmax = 2 * sig.max()                                         # largest diameter at scale 1
+    skin = SKIN_MAX * dmax * s_out                               # Verlet skin [scaled length]
+    built = None                                                 # step of the last list build
+    n_builds = 0
     v = np.zeros_like(x)
     s_in = 0.0
     stop = "max_steps"
     step = 0
     for step in range(1, max_steps + 1):
-        reach = 2 * smax_sig * s_out
-        # x is never wrapped between rebuilds: each listed pair carries its image shift
-        if pairs is None or np.max(np.abs(x - x_ref)) > 0.5 * skin or reach + skin > reach_list:
-            reach_list = reach + skin
+        rebuild = built is None
+        if not rebuild:
+            dd = x - x_ref
+            moved = math.sqrt(float(np.max(np.einsum("ij,ij->i", dd, dd))))
+            age = step - built
+            # skin the recent motion needs for the list to last LIST_LIFE steps
+            want = min(SKIN_MAX * dmax * s_out, max(SKIN_MIN * dmax * s_out, 2 * moved / age * LIST_LIFE))
+            if 2 * moved > skin:                 # a pair not listed may now overlap
+                rebuild, skin = True, want
+            elif age % LIST_CHECK == 0 and want < 0.5 * skin:
+                rebuild, skin = True, want       # the list is much wider than the motion: shorten it
+        if rebuild:
+            # x is never wrapped between builds: each listed pair carries its image shift
             x = np.mod(x, L)
             x[x >= L] = 0.0
-            tree = cKDTree(x, boxsize=L)
-            pairs = tree.query_pairs(reach_list, output_type="ndarray")
-            i, j = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
-            ssum = sig[i] + sig[j]
-            shift = -L * np.round((x[j] - x[i]) / L)
+            s_list = s_out
+            _, _, shift, ssum, BT, B = _verlet_list(x, sig, L, s_list, skin)
+            inv_ssum = 1.0 / ssum
             x_ref = x.copy()
-        d = x[j] - x[i]
+            built, moved = step, 0.0
+            n_builds += 1
+        d = BT @ x                                # branch vectors x_j − x_i of the listed pairs
         d += shift
         dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        ratio = dist / ssum
+        ratio = dist * inv_ssum
         s_in = float(ratio.min()) if len(ratio) else s_max
-        s_in = min(s_in, reach_list / (2 * smax_sig))           # pairs beyond the list are farther
+        # an unlisted pair was farther than s_list (σ_i + σ_j) + skin at the build and each of
+        # its spheres has moved at most `moved` since
+        s_in = min(s_in, s_list + (skin - 2 * moved) / dmax)
         if s_in >= s_target:
             stop = "phi_target"
             break
@@ -184,23 +206,19 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, phi_target=PHI_TARGET, 
         if time_limit is not None and time.perf_counter() - t0 > time_limit:
             stop = "time_limit"
             break
-        over = ratio < s_out
-        if np.any(over):
-            oi, oj = i[over], j[over]
-            # each sphere of an overlapping pair moves half the overlap away from the other
-            delta = 0.5 * alpha * (s_out * ssum[over] - dist[over])
-            u = d[over] / dist[over, None]
-            mv = delta[:, None] * u
-            dx = np.zeros_like(x)
-            for k in range(3):
-                dx[:, k] = np.bincount(oj, mv[:, k], minlength=n) - np.bincount(oi, mv[:, k], minlength=n)
-            if beta:
-                dx += beta * v                    # heavy-ball memory of the last move
-            v = dx
-            x += dx
-        elif beta:
-            v = beta * v
-            x += v
+        # each sphere of a pair overlapping at s_out moves half the overlap away from the other:
+        # move_ij = w_ij (x_j − x_i), w = α/2 (s_out (σ_i + σ_j) − dist)/dist, 0 if no overlap
+        w = s_out * ssum
+        w /= dist
+        w -= 1.0
+        np.maximum(w, 0.0, out=w)
+        w *= 0.5 * alpha
+        d *= w[:, None]
+        dx = B @ d                                # Σ over the pairs of each sphere, signed
+        if beta:
+            dx += beta * v                        # heavy-ball memory of the last move
+        v = dx
+        x += dx
         # Jodrey–Tory contraction of the outer diameter towards the inner one
         s_out = max(s_in, s_out - (s_out - s_in) / tau)
         if log is not None and step % 200 == 0:
@@ -211,8 +229,55 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, phi_target=PHI_TARGET, 
     scale = d_mean / (2 * sig.mean() * s_in)                   # physical length per unit length
     radius = sig * s_in * scale
     info = dict(steps=step, phi=float(phi_of(s_in)), stop=stop, gap=float((s_out - s_in) / s_in),
-                time_s=time.perf_counter() - t0)
+                time_s=time.perf_counter() - t0, list_builds=n_builds)
     return x * scale, radius, L * scale, info
+
+
+def _verlet_list(x, sig, L, s, skin):
+    """Pairs that may overlap at scale ``s`` before a sphere moves more than ``skin/2``.
+
+    Parameters
+    ----------
+    x : ndarray (n, 3)
+        Centres in the periodic cell ``[0, L)³``.
+    sig : ndarray (n,)
+        Radii at scale 1.
+    L : float
+        Side of the periodic cell.
+    s : float
+        Current outer scale.
+    skin : float
+        Verlet skin [scaled length].
+
+    Returns
+    -------
+    i, j : ndarray (m,)
+        The pairs (i < j) with ``|x_j − x_i| < s (σ_i + σ_j) + skin`` (minimum image).
+    shift : ndarray (m, 3)
+        Periodic image shift: ``x_j − x_i + shift`` is the minimum-image branch vector.
+    ssum : ndarray (m,)
+        ``σ_i + σ_j``.
+    BT, B : scipy.sparse.csr_matrix
+        Pair–sphere incidence (``BT`` is m × n with +1 at j and −1 at i, ``B`` its transpose):
+        ``BT @ x`` are the branch vectors and ``B @ m`` sums the pair moves ``m_ij`` onto the
+        spheres (+ on j, − on i), in a fixed order (deterministic).
+    """
+    n = len(x)
+    tree = cKDTree(x, boxsize=L)
+    # one radius for the tree (the largest pair), then each pair's own contact distance: with a
+    # 5 % size spread this drops ~1/5 of the candidates
+    pairs = tree.query_pairs(2 * sig.max() * s + skin, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = x[j] - x[i]
+    shift = -L * np.round(d / L)
+    d += shift
+    ssum = sig[i] + sig[j]
+    keep = np.einsum("ij,ij->i", d, d) < (s * ssum + skin) ** 2
+    i, j, shift, ssum = i[keep], j[keep], shift[keep], ssum[keep]
+    m = len(i)
+    BT = sp.csr_matrix((np.tile([1.0, -1.0], m), np.column_stack([j, i]).ravel(), np.arange(0, 2 * m + 1, 2)),
+                       shape=(m, n))
+    return i, j, shift, ssum, BT, BT.T.tocsr()
 
 
 def _wrap(d, L):

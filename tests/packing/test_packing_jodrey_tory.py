@@ -70,6 +70,30 @@ def test_table1_at_N2000(packing):
     assert s["rattler_fraction"] < 0.05
 
 
+def test_verlet_list_holds_every_pair_within_reach():
+    """The list is exactly the pairs closer than s (σ_i + σ_j) + skin (minimum image, brute force),
+    its incidence matrices give the minimum-image branch vectors and signed pair sums."""
+    rng = np.random.default_rng(5)
+    n, L, s, skin = 300, 1.0, 1.0, 0.01
+    x = rng.uniform(0, L, size=(n, 3))
+    sig = rng.uniform(0.95, 1.05, n) * 0.05
+    i, j, shift, ssum, BT, B = jt._verlet_list(x, sig, L, s, skin)
+    a, b = np.triu_indices(n, 1)
+    d = x[b] - x[a]
+    d -= L * np.round(d / L)
+    near = np.linalg.norm(d, axis=1) < s * (sig[a] + sig[b]) + skin
+    assert set(zip(i.tolist(), j.tolist())) == set(zip(a[near].tolist(), b[near].tolist()))
+    brute = {(p, q): dv for p, q, dv in zip(a[near].tolist(), b[near].tolist(), d[near])}
+    bv = BT @ x + shift
+    assert np.allclose(bv, [brute[p, q] for p, q in zip(i.tolist(), j.tolist())], atol=1e-15)
+    assert np.allclose(ssum, sig[i] + sig[j])
+    m = rng.normal(size=(len(i), 3))
+    ref = np.zeros((n, 3))
+    np.add.at(ref, j, m)
+    np.add.at(ref, i, -m)
+    assert np.allclose(B @ m, ref, atol=1e-14)
+
+
 def test_determinism():
     a = jt.generate(200, 3, max_steps=300)
     b = jt.generate(200, 3, max_steps=300)
