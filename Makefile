@@ -182,7 +182,7 @@ plateau-bench: $(SETUP) ## print the comparison of the q_T plateau detectors (do
 # --- end loci ---
 
 # --- study (issue 7) ---
-##   PLAN     study plan for `make study`: quick | full (docs/study.md)        (default quick)
+##   PLAN     study plan for `make study`: quick | standard | full (docs/study.md) (default quick)
 ##   BUDGET   minutes after which `make study` starts no new setting          (default 60)
 PLAN    ?= quick
 BUDGET  ?= 60

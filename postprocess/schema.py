@@ -81,6 +81,8 @@ OBSERVABLES = {s.name: s for s in (
     Series("sliding_fraction", (), "1", "fraction of contacts with |F_t| ≥ (1 − 1e-6) μ F_n"),
     Series("unbalanced_force", (), "1", "YADE unbalancedForce(): mean resultant / mean contact force"),
     Series("kinetic_energy", (), "J", "translational + rotational kinetic energy"),
+    Series("kinetic_energy_translational", (), "J", "translational kinetic energy Σ ½ m v²"),
+    Series("gravity", (), "m/s^2", "magnitude of the gravity acting along −z"),
     Series("inertial_number", (), "1", "I = ε̇_zz d sqrt(ρ / p)"),
     Series("dt", (), "s", "time step"),
     Series("mean_pressure", (), "Pa", "p = −tr(stress)/3 (compression-positive), for monitoring"),

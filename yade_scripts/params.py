@@ -27,6 +27,13 @@ RANGES = {
     "record_strain": (1.0e-5, 0.05, "1", "deviatoric strain between two records"),
 }
 
+#: default deviatoric-strain limit of the shear. The q_T plateau onset moves out with the
+#: pressure as the Hertz elastic strain does, ∝ P^(2/3) (ε_q ≈ 0.020 at 800 kPa, 0.069 at
+#: 5000 kPa; docs/study.md), and MSER needs a steady tail at least as long as the transient,
+#: so 0.3 covers P up to ≈ 10 MPa. A run stops as soon as its plateau is found, so the limit
+#: only costs runs that have not reached one.
+MAX_STRAIN = 0.3
+
 #: inertial number above which the shear is no longer quasi-static: the strength it
 #: measures is rate-dependent (docs/study.md charts q/p against I)
 I_QUASI_STATIC = 3.0e-3
@@ -98,7 +105,7 @@ def validate_int(name, value):
 
 
 def validate_triaxial(P, inertial_number=1e-3, model="hertz", packing=None, N=None, seed=None,
-                      dt_safety=0.5, max_strain=0.1, record_strain=1e-3):
+                      dt_safety=0.5, max_strain=MAX_STRAIN, record_strain=1e-3):
     """Check the parameters of a triaxial run; return them as a dict (SI).
 
     Parameters
@@ -114,7 +121,7 @@ def validate_triaxial(P, inertial_number=1e-3, model="hertz", packing=None, N=No
     dt_safety : float
         Time step as a fraction of the critical one (GlobalStiffnessTimeStepper).
     max_strain : float
-        Deviatoric-strain limit of the shear stage.
+        Deviatoric-strain limit of the shear stage (:data:`MAX_STRAIN`).
     record_strain : float
         Deviatoric strain between records.
 

@@ -2,30 +2,40 @@
 
 The packing is loaded into a scene (:func:`yade_scripts.scene.build`: glass spheres,
 six frictionless walls, the periodic faces moved out to the outermost spheres), gravity
-g = 9.81 m/s² is switched on along −z and the scene runs until it is static:
+``g_scale`` × 9.81 m/s² is switched on along −z and the scene runs until it is static:
 
 * **equilibrium**: YADE's ``unbalancedForce()`` (mean resultant force on the spheres /
   mean contact force) below ``ub_tol`` (default 1e-3: the residual force is 0.1 % of the
   typical contact force, i.e. well below the force increment of one extra layer of
   grains at the scale of the box, 1/(H/D) ≈ 4 %), checked every ``record_every`` steps
-  after at least ``min_steps`` steps, **and** the kinetic energy below ``ke_tol`` times
-  the potential energy the packing would release by falling one mean diameter
-  (``m g D``; default 1e-6), so that a scene whose forces balance while it still
+  after at least ``min_steps`` steps, **and** the translational kinetic energy below
+  ``ke_tol`` times the potential energy the packing would release by falling one mean
+  diameter (``m g D`` with the gravity acting at the time; default 1e-6), so that a scene whose forces balance while it still
   moves (a free fall) is not taken as settled;
 * **instability** (stops with a diagnosis, exit status 2, the ``.part`` product kept
   readable): a NaN position, a sphere whose centre leaves the walls' box, or a kinetic
-  energy above ``m g H`` (more than all the potential energy the box could release);
-* **step limit** ``max_steps``: the product is written with ``converged = False`` and a
-  warning is printed.
+  energy above ``m g_max H`` (more than all the potential energy the box could release);
+* **step limit** ``max_steps`` (all phases together, a safety bound): the product is
+  written with ``converged = False`` and a warning is printed.
 
-Why the default step limit is short (50 000 steps): a Powell deposit with μ = 0.2 is
-stable sphere by sphere but creeps as a whole once its periodic faces become walls
-(docs/packings.md, "Settling"); the collapse runs on the gravitational time scale
-√(2D/g) ≈ 8 ms per diameter of fall, while glass stiffness makes Δt ≈ 5e-8 s, so full
-static equilibrium takes millions of steps (hours at N = 16 000). The next stage
-compresses the packing to ≥ 100 kPa, a thousand times the ≈ 0.1 kPa of self-weight, so
-the default settles for a bounded time and says so; ``SETTLE_ARGS="--max-steps 4000000"``
-runs it to equilibrium.
+Why gravity is scaled while settling (``g_scale``, default 1000): a Powell deposit is
+stable sphere by sphere but not as a whole once its periodic faces become walls; it
+really rearranges (docs/packings.md, "Settling"), on the gravitational time scale
+√(D/g) ≈ 5.5 ms, while glass stiffness makes Δt ≈ 1e-7 s: under 9.81 m/s² the collapse
+needs millions of steps. For rigid grains g only sets the time scale (Newton's law with
+the dimensionless local damping is invariant under g → λg, t → t/√λ); what g also sets is
+the self-weight overlap, δ/D ∝ (ρ g H / E*)^(2/3), ≈ 1e-4 at λ = 1000 (recorded as
+``max_overlap_D``), and the self-weight stress on the floor (``self_weight_stress_Pa``,
+≈ 50 kPa at λ = 1000, N = 2000; the compression stage that follows switches gravity off
+and goes to ≥ 100 kPa). So the packing settles under λ g to equilibrium (≈ 35 000 steps
+at N = 2000) and the product is that static state, with the gravity it was reached under
+recorded. It is not unloaded back to 9.81 m/s²: done dynamically that costs more than the
+settling (a 5000-step geometric ramp shook the packing, k 4.70 → 2.9, and 60 000 steps
+later it was still relaxing, ub = 1e-2, k = 4.56), for a geometric change of order δ/D
+that nothing downstream sees. ``--g-scale 1`` settles under the true gravity (hours).
+The kinetic-energy test uses the translational energy: a rattler spinning in its cage
+keeps its rotational energy forever (no contact, no damping) and says nothing about the
+packing being static.
 
 Outputs: ``<out>`` (HDF5, kind ``settle``: radii, initial and settled positions, wall
 faces, time series of unbalanced force, kinetic energy, coordination, fabric, ε, φ,
@@ -51,9 +61,11 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 UB_TOL = 1e-3
 KE_TOL = 1e-6
 MIN_STEPS = 2000
-MAX_STEPS = 50_000  # see the module docstring: bounded settling
+MAX_STEPS = 400_000  # a safety bound: equilibrium comes at ≈ 40 000 steps (module docstring)
 RECORD_EVERY = 500
 DAMPING = 0.2
+G_SCALE = 1000.0    # gravity multiplier while settling (module docstring, docs/packings.md)
+G_SCALE_MAX = 1e4
 
 
 class SettleError(RuntimeError):
@@ -65,7 +77,8 @@ def checkpoint_path(out):
     return out[:-3] + ".yade.gz" if out.endswith(".h5") else out + ".yade.gz"
 
 
-def check_args(packing, out, model, ub_tol, ke_tol, max_steps, min_steps, record_every, damping):
+def check_args(packing, out, model, ub_tol, ke_tol, max_steps, min_steps, record_every, damping,
+               g_scale=G_SCALE):
     """Raise ``ValueError`` naming the parameter and its allowed range (before any YADE work)."""
     from yade_scripts.scene import MODELS
     if not isinstance(packing, str) or not packing.endswith(".h5"):
@@ -88,6 +101,9 @@ def check_args(packing, out, model, ub_tol, ke_tol, max_steps, min_steps, record
         raise ValueError(f"record_every={record_every!r}: must be an integer >= 1")
     if not (0 <= damping < 1):
         raise ValueError(f"damping={damping!r}: NewtonIntegrator damping must be in [0, 1)")
+    if not (1.0 <= g_scale <= G_SCALE_MAX):
+        raise ValueError(f"g_scale={g_scale!r}: the gravity multiplier must be in [1, {G_SCALE_MAX:g}] "
+                         f"(above, self-weight overlaps stop being negligible)")
 
 
 def packing_name(parameters):
@@ -99,7 +115,22 @@ def packing_name(parameters):
     return "user"
 
 
-def observe_state(O):
+def translational_kinetic_energy(O):
+    """Σ ½ m v² over the spheres [J] (a rattler spinning in its cage does not count)."""
+    return float(sum(0.5 * b.state.mass * b.state.vel.squaredNorm() for b in O.bodies
+                     if b is not None and b.shape.__class__.__name__ == "Sphere"))
+
+
+def max_overlap(a):
+    """Largest sphere–sphere overlap r_i + r_j − |x_j − x_i| [m] of :func:`contact_arrays` output."""
+    if not len(a["pairs"]):
+        return 0.0
+    r = a["radius"]
+    ov = r[a["pairs"][:, 0]] + r[a["pairs"][:, 1]] - np.linalg.norm(a["branch"], axis=1)
+    return float(max(ov.max(), 0.0))
+
+
+def observe_state(O, gravity=None):
     """Settling observables of the current state (schema names) and the positions."""
     from yade import utils
 
@@ -113,6 +144,7 @@ def observe_state(O):
     obs = {
         "unbalanced_force": float(utils.unbalancedForce()),
         "kinetic_energy": float(utils.kineticEnergy()),
+        "kinetic_energy_translational": translational_kinetic_energy(O),
         "coordination": ms.coordination(a["pairs"], n),
         "coordination_nonrattler": ms.coordination(a["pairs"], n, remove_rattlers=True),
         "fabric": A,
@@ -121,12 +153,17 @@ def observe_state(O):
         "box_size": L,
         "dt": float(O.dt),
     }
+    if gravity is not None:
+        obs["gravity"] = float(gravity)
     return obs, a
 
 
 def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_steps=MAX_STEPS,
-               min_steps=MIN_STEPS, record_every=RECORD_EVERY, damping=DAMPING, quiet=False):
+               min_steps=MIN_STEPS, record_every=RECORD_EVERY, damping=DAMPING, g_scale=G_SCALE,
+               quiet=False):
     """Settle ``packing`` under gravity; write ``out`` and its checkpoint.
+
+    The scene settles under ``g_scale`` × 9.81 m/s² (module docstring).
 
     Parameters
     ----------
@@ -139,11 +176,14 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     ub_tol : float
         Unbalanced-force threshold of equilibrium.
     ke_tol : float
-        Kinetic-energy threshold, relative to ``m_total g D_mean`` [1].
+        Translational kinetic-energy threshold, relative to ``m_total g D_mean`` [1] with
+        the gravity acting at the time.
     max_steps, min_steps, record_every : int
         Step limit, minimum steps, steps between records (and checks).
     damping : float
         NewtonIntegrator local damping.
+    g_scale : float
+        Gravity multiplier, in [1, 1e4]; 1 settles under 9.81 m/s².
 
     Returns
     -------
@@ -156,13 +196,15 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
         On instability (the ``.part`` product stays readable, with the diagnosis in
         ``/summary``).
     """
-    check_args(packing, out, model, ub_tol, ke_tol, max_steps, min_steps, record_every, damping)
+    check_args(packing, out, model, ub_tol, ke_tol, max_steps, min_steps, record_every, damping,
+               g_scale)
     from postprocess.h5md import RunWriter
     from yade_scripts import scene
     from yade_scripts.yadeenv import import_yade, yade_version
     yade = import_yade()
     t0 = time.perf_counter()
-    s = scene.build(packing, model=model, gravity=scene.GRAVITY, damping=damping)
+    g = -float(scene.GRAVITY[2])
+    s = scene.build(packing, model=model, gravity=(0.0, 0.0, -g * g_scale), damping=damping)
     O = s["O"]
     pk = s["packing"]
     faces = s["faces"]
@@ -172,16 +214,17 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     # the stepper's estimate is soft while the geometric contacts carry no force yet
     from yade import utils
     dt_r = float(utils.RayleighWaveTimeStep())
+    newton = None
     for e in O.engines:
         if isinstance(e, yade.GlobalStiffnessTimeStepper):
             e.maxDt = 0.5 * dt_r
+        if isinstance(e, yade.NewtonIntegrator):
+            newton = e
     mass = float(sum(b.state.mass for b in O.bodies if b.shape.__class__.__name__ == "Sphere"))
-    g = 9.81
     H = float(faces[2, 1] - faces[2, 0])
-    ke_ref = mass * g * D
-    ke_blowup = mass * g * H
     prm = dict(model=model, ub_tol=ub_tol, ke_tol=ke_tol, max_steps=max_steps, min_steps=min_steps,
-               record_every=record_every, damping=damping, gravity=g, packing=packing_name(pk["parameters"]),
+               record_every=record_every, damping=damping, gravity=g * g_scale, g_scale=float(g_scale),
+               packing=packing_name(pk["parameters"]),
                packing_file=os.path.abspath(packing), phi_packing=float(pk["summary"].get("phi_box", np.nan)),
                yade_version=yade_version(), G=scene.G_GLASS, nu=scene.NU_GLASS, mu=scene.MU_GLASS,
                density=scene.RHO_GLASS, young=scene.young(), poisson_parameter=scene.poisson_parameter(model),
@@ -192,54 +235,74 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     w = RunWriter(out, kind="settle", parameters=prm, n_particles=n)
     w.write_particles(s["sphere_ids"], rad)
     w.set_box(periodic=(False, False, False))
-    obs, a = observe_state(O)
+    g_now = g * g_scale
+    obs, a = observe_state(O, g_now)
     w.append("position", 0, 0.0, a["positions"], group="particles")
     w.append("edges", 0, 0.0, faces, group="box")
     w.append_many(0, 0.0, obs)
     w.flush()
     pos0 = a["positions"]
+
+    def advance(nsteps):
+        """Run, record, and stop with a diagnosis on any sign of instability."""
+        nonlocal obs, a
+        O.run(nsteps, True)
+        obs, a = observe_state(O, g_now)
+        w.append_many(O.iter, O.time, obs)
+        w.flush()
+        p = a["positions"]
+        if not np.all(np.isfinite(p)):
+            raise SettleError(f"step {O.iter}: NaN sphere positions (time step {O.dt:.3g} s too large?)")
+        out_lo = p - a["radius"][:, None] < faces[:, 0] - a["radius"][:, None]
+        out_hi = p > faces[:, 1]
+        if np.any(out_lo) or np.any(out_hi):
+            k = int(np.nonzero(np.any(out_lo | out_hi, axis=1))[0][0])
+            raise SettleError(f"step {O.iter}: sphere {int(a['sphere_ids'][k])} left the box: centre "
+                              f"{p[k].tolist()} m, walls {faces.tolist()} m")
+        if len(p) != n:
+            raise SettleError(f"step {O.iter}: {n - len(p)} spheres lost")
+        # more kinetic energy than the box could release by falling under the largest gravity
+        if obs["kinetic_energy"] > mass * g * g_scale * H:
+            raise SettleError(f"step {O.iter}: kinetic energy {obs['kinetic_energy']:.3g} J exceeds "
+                              f"m g H = {mass * g * g_scale * H:.3g} J: the integration is unstable "
+                              f"(dt = {O.dt:.3g} s)")
+        if not quiet:
+            print(f"[settle] step {O.iter} g={g_now:.4g}: ub={obs['unbalanced_force']:.3g} "
+                  f"ke/mgD={obs['kinetic_energy_translational'] / (mass * g_now * D):.3g} "
+                  f"k={obs['coordination']:.3f} eps={obs['fabric_eps']:.4f}", file=sys.stderr, flush=True)
+
+    def to_equilibrium():
+        """Advance until static under the current gravity; True if reached before max_steps."""
+        first = O.iter
+        while O.iter < max_steps:
+            advance(min(record_every, max_steps - O.iter))
+            if (O.iter - first >= min_steps and obs["unbalanced_force"] < ub_tol
+                    and obs["kinetic_energy_translational"] < ke_tol * mass * g_now * D):
+                return True
+        return False
+
     stop, converged = "max_steps", False
     try:
-        while O.iter < max_steps:
-            O.run(min(record_every, max_steps - O.iter), True)
-            obs, a = observe_state(O)
-            w.append_many(O.iter, O.time, obs)
-            w.flush()
-            p = a["positions"]
-            if not np.all(np.isfinite(p)):
-                raise SettleError(f"step {O.iter}: NaN sphere positions (time step {O.dt:.3g} s too large?)")
-            out_lo = p - a["radius"][:, None] < faces[:, 0] - a["radius"][:, None]
-            out_hi = p > faces[:, 1]
-            if np.any(out_lo) or np.any(out_hi):
-                k = int(np.nonzero(np.any(out_lo | out_hi, axis=1))[0][0])
-                raise SettleError(f"step {O.iter}: sphere {int(a['sphere_ids'][k])} left the box: centre "
-                                  f"{p[k].tolist()} m, walls {faces.tolist()} m")
-            if len(p) != n:
-                raise SettleError(f"step {O.iter}: {n - len(p)} spheres lost")
-            if obs["kinetic_energy"] > ke_blowup:
-                raise SettleError(f"step {O.iter}: kinetic energy {obs['kinetic_energy']:.3g} J exceeds "
-                                  f"m g H = {ke_blowup:.3g} J: the integration is unstable "
-                                  f"(dt = {O.dt:.3g} s)")
-            if not quiet:
-                print(f"[settle] step {O.iter}: ub={obs['unbalanced_force']:.3g} "
-                      f"ke/mgD={obs['kinetic_energy'] / ke_ref:.3g} k={obs['coordination']:.3f} "
-                      f"eps={obs['fabric_eps']:.4f}", file=sys.stderr, flush=True)
-            if (O.iter >= min_steps and obs["unbalanced_force"] < ub_tol
-                    and obs["kinetic_energy"] < ke_tol * ke_ref):
-                stop, converged = "equilibrium", True
-                break
+        converged = to_equilibrium()
+        if converged:
+            stop = "equilibrium"
     except SettleError as e:
         w.summary(converged=False, stop=f"unstable: {e}", steps=int(O.iter))
         w.close()
         raise SettleError(f"{e} — partial product {out}.part") from None
     disp = np.linalg.norm(a["positions"] - pos0, axis=1)
     from postprocess import measures as ms
-    summ = dict(converged=converged, stop=stop, steps=int(O.iter), time_simulated_s=float(O.time),
-                wall_time_s=time.perf_counter() - t0, unbalanced_force=obs["unbalanced_force"],
-                kinetic_energy_J=obs["kinetic_energy"], coordination=obs["coordination"],
-                coordination_nonrattler=obs["coordination_nonrattler"], eps=obs["fabric_eps"],
-                phi_box=obs["solid_fraction"], n_lost=int(n - len(a["positions"])),
+    # the stress the self-weight puts on the floor: what g_scale must keep ≪ the stresses of the next stages
+    self_weight_stress = mass * g_now / float((faces[0, 1] - faces[0, 0]) * (faces[1, 1] - faces[1, 0]))
+    summ = dict(converged=converged, stop=stop, steps=int(O.iter), gravity=g_now,
+                time_simulated_s=float(O.time), wall_time_s=time.perf_counter() - t0,
+                unbalanced_force=obs["unbalanced_force"], kinetic_energy_J=obs["kinetic_energy"],
+                kinetic_energy_translational_J=obs["kinetic_energy_translational"],
+                coordination=obs["coordination"], coordination_nonrattler=obs["coordination_nonrattler"],
+                eps=obs["fabric_eps"], phi_box=obs["solid_fraction"], n_lost=int(n - len(a["positions"])),
                 max_displacement_m=float(disp.max()), mean_displacement_m=float(disp.mean()),
+                max_overlap_m=max_overlap(a), max_overlap_D=max_overlap(a) / D,
+                self_weight_stress_Pa=self_weight_stress,
                 n_wall_contacts=int(len(a["wall_sphere"])),
                 rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()))
     w.append("position", O.iter, O.time, a["positions"], group="particles")
@@ -267,16 +330,18 @@ def main(argv=None):
     ap.add_argument("--min-steps", type=int, default=MIN_STEPS)
     ap.add_argument("--record-every", type=int, default=RECORD_EVERY)
     ap.add_argument("--damping", type=float, default=DAMPING)
+    ap.add_argument("--g-scale", type=float, default=G_SCALE,
+                    help=f"gravity multiplier while settling, in [1, {G_SCALE_MAX:g}] (1 = true gravity only)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
         check_args(a.packing, a.out, a.model, a.ub_tol, a.ke_tol, a.max_steps, a.min_steps,
-                   a.record_every, a.damping)
+                   a.record_every, a.damping, a.g_scale)
     except ValueError as e:
         ap.error(str(e))
     try:
         s = run_settle(a.packing, a.out, a.model, a.ub_tol, a.ke_tol, a.max_steps, a.min_steps,
-                       a.record_every, a.damping, quiet=a.quiet)
+                       a.record_every, a.damping, a.g_scale, quiet=a.quiet)
     except SettleError as e:
         print(f"settle: UNSTABLE: {e}", file=sys.stderr)
         return 2

@@ -12,7 +12,7 @@ each (packing, N, seed, model) comes from ``make compress`` (the same product
 
 Usage::
 
-    python -m yade_scripts.study [--plan full|quick] [--budget-minutes 60] [--dry-run]
+    python -m yade_scripts.study [--plan quick|standard|full] [--budget-minutes 60] [--dry-run]
 """
 from __future__ import annotations
 
@@ -24,7 +24,9 @@ import time
 
 from postprocess.study import BASELINE
 
-#: knob -> values; the first plan reads the issue's list, the quick one fits CI-scale budgets
+#: knob -> values. "full" is the issue's list (many hours of one core); "standard" is full
+#: without N = 16 000 (whose compression alone takes about an hour here); "quick" cuts the
+#: grid to about an hour.
 PLANS = {
     "full": {"P": [800e3, 5000e3],
              "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4, 1e-4],
@@ -33,6 +35,13 @@ PLANS = {
              "record_strain": [2.5e-4, 5e-4, 1e-3, 2e-3],
              "model": ["hertz", "linear"],
              "seed": [1, 2, 3]},
+    "standard": {"P": [800e3, 5000e3],
+                 "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4, 1e-4],
+                 "N": [500, 1000, 2000, 4000, 8000],
+                 "dt_safety": [0.2, 0.35, 0.5, 0.8],
+                 "record_strain": [2.5e-4, 5e-4, 1e-3, 2e-3],
+                 "model": ["hertz", "linear"],
+                 "seed": [1, 2, 3]},
     "quick": {"P": [800e3, 5000e3],
               "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4],
               "N": [500, 1000, 2000, 4000],
@@ -100,7 +109,7 @@ def commands(s, make="make", python=sys.executable):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m yade_scripts.study", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--plan", default="quick", help="full | quick (default quick)")
+    ap.add_argument("--plan", default="quick", help="quick | standard | full (default quick)")
     ap.add_argument("--budget-minutes", type=float, default=60.0,
                     help="stop starting new settings after this wall time (default 60)")
     ap.add_argument("--make", default="make")

@@ -327,7 +327,7 @@ def _install_vtk(O, prefix):
 
 
 def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety=0.5, damping=0.2,
-                 record_strain=1e-3, max_strain=0.1, plateau_margin=0.01, control_every=10,
+                 record_strain=1e-3, max_strain=PRM.MAX_STRAIN, plateau_margin=0.01, control_every=10,
                  p_tol=0.05, p_gain=0.05, vtk=(), checkpoint_seconds=180.0, progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True, summary_json=None, confined_checkpoint=None):
     """Confine to ``P`` and shear at constant mean pressure; return the product path.
@@ -352,7 +352,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     record_strain : float
         Deviatoric strain between records.
     max_strain : float
-        Deviatoric-strain limit.
+        Deviatoric-strain limit (:data:`yade_scripts.params.MAX_STRAIN`).
     plateau_margin : float
         Deviatoric strain the record must extend past the plateau onset before stopping.
     control_every : int
@@ -614,7 +614,8 @@ def main(argv=None):
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--record-strain", type=float, default=1e-3)
-    ap.add_argument("--max-strain", type=float, default=0.1)
+    ap.add_argument("--max-strain", type=float, default=PRM.MAX_STRAIN,
+                    help="deviatoric-strain limit (default %(default)s; docs/study.md)")
     ap.add_argument("--plateau-margin", type=float, default=0.01)
     ap.add_argument("--control-every", type=int, default=10)
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')

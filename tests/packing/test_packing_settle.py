@@ -88,11 +88,18 @@ def test_settle_lattice_reaches_equilibrium_and_loses_nothing(lattice_packing, t
         pos, edges, _ = p.last_positions()
         ids, rad = p.particles()
         assert len(pos) == len(rad) == 64 and np.all(np.isfinite(pos))
-        assert np.all(pos - rad[:, None] >= edges[:, 0] - 1e-4 * D)   # elastic overlaps only
-        assert np.all(pos + rad[:, None] <= edges[:, 1] + 1e-4 * D)
-        # columns: elastic shortening only, no rearrangement
+        # elastic overlaps only: the floor contact carries the column of 4 spheres under
+        # g_scale × g, a Hertz overlap δ = (3F / (4 E* √R))^(2/3), E* = E / (2(1 − ν²))
+        F = 4 * 2500 * 4 / 3 * np.pi * R ** 3 * 9.81 * settle.G_SCALE
+        E_star = 2 * 17e9 * 1.2 / (2 * (1 - 0.2 ** 2))
+        delta = (3 * F / (4 * E_star * np.sqrt(R))) ** (2 / 3)
+        floor_overlap = np.max(edges[2, 0] - (pos[:, 2] - rad))
+        assert 0.5 * delta < floor_overlap < 2 * delta
+        assert np.all(pos - rad[:, None] >= edges[:, 0] - 2 * delta)
+        assert np.all(pos + rad[:, None] <= edges[:, 1] + 2 * delta)
+        # columns: elastic shortening only (4 contacts of at most δ each), no rearrangement
         pos0 = p.series("position", "particles")[2][0]
-        assert np.max(np.abs(pos - pos0)) < 1e-3 * D
+        assert np.max(np.abs(pos - pos0)) < 8 * delta
         st, _, ub = p.series("unbalanced_force")
         assert st[-1] == s["steps"] and ub[-1] < settle.UB_TOL
         _, _, k = p.series("coordination")
@@ -111,21 +118,60 @@ def test_settle_lattice_reaches_equilibrium_and_loses_nothing(lattice_packing, t
 
 
 @pytest.mark.yade
-def test_settle_powell_loses_no_sphere(tmp_path):
-    """A deposited packing under gravity (N = 300): a bounded run keeps every sphere inside."""
+def test_settle_powell_reaches_equilibrium_and_loses_no_sphere(tmp_path):
+    """A deposited packing (N = 300) under the default 1000 g: static, complete, barely overlapping.
+
+    The deposit really rearranges (it is not stable as a whole once its periodic faces
+    become walls), so reaching equilibrium at all is the point of the scaled gravity.
+    """
     from postprocess.h5md import Product
     from yade_scripts import powell, settle
     pk = str(tmp_path / "aniso.h5")
     assert powell.main(["--n", "300", "--seed", "1", "--out", pk]) == 0
     out = str(tmp_path / "settled.h5")
-    s = settle.run_settle(pk, out, max_steps=6000, min_steps=500, record_every=1000, quiet=True)
+    s = settle.run_settle(pk, out, quiet=True)
+    assert s["converged"] and s["stop"] == "equilibrium"
+    assert s["unbalanced_force"] < settle.UB_TOL
     assert s["n_lost"] == 0
+    assert s["gravity"] == pytest.approx(9.81 * settle.G_SCALE)
+    # rigid-grain regime: self-weight overlaps stay ≪ D (the premise of scaling g)
+    assert 0 < s["max_overlap_D"] < 1e-3
+    # a static frictional packing: at least the isostatic 4 contacts per non-rattler
+    assert s["coordination_nonrattler"] >= 4.0
     with Product(out) as p:
         pos, edges, _ = p.last_positions()
         _, rad = p.particles()
         assert len(pos) == 300 and np.all(np.isfinite(pos))
         assert np.all((pos >= edges[:, 0]) & (pos <= edges[:, 1]))
         assert p.parameters["packing"] == "aniso" and p.parameters["N"] == 300
+        _, _, ke = p.series("kinetic_energy_translational")
+        _, _, g = p.series("gravity")
+        assert np.all(g == pytest.approx(9.81 * settle.G_SCALE))
+        mass = 2500 * 4 / 3 * np.pi * np.sum(rad ** 3)
+        assert ke[-1] < settle.KE_TOL * mass * g[-1] * 2 * rad.mean()
+
+
+@pytest.mark.yade
+def test_scaled_gravity_changes_the_time_scale_not_the_settled_state(tmp_path):
+    """Settling under 300 g and 3000 g (N = 300): same state within the seed scatter, Hertz overlaps.
+
+    For rigid grains g only sets the time scale √(D/g) (local damping is dimensionless), so
+    the settled structure must not depend on g_scale while δ/D ≪ 1; the one thing that does
+    scale is the self-weight overlap, δ ∝ F^(2/3) ∝ g^(2/3) for Hertz contacts. Tolerances:
+    at N = 500 the seed-to-seed range is 0.02 in k and 0.08 in ε, and k rose by 0.06 from
+    100 g to 1000 g (docs/packings.md, "Settling").
+    """
+    from yade_scripts import powell, settle
+    pk = str(tmp_path / "aniso.h5")
+    assert powell.main(["--n", "300", "--seed", "2", "--out", pk]) == 0
+    s = {lam: settle.run_settle(pk, str(tmp_path / f"g{lam}.h5"), g_scale=lam, quiet=True)
+         for lam in (300.0, 3000.0)}
+    assert all(v["converged"] for v in s.values())
+    assert s[3000.0]["max_overlap_D"] / s[300.0]["max_overlap_D"] == pytest.approx(10 ** (2 / 3), rel=0.3)
+    assert abs(s[3000.0]["coordination"] - s[300.0]["coordination"]) < 0.15
+    assert abs(s[3000.0]["eps"] - s[300.0]["eps"]) < 0.08
+    # and the cost does scale: fewer steps under the stronger gravity
+    assert s[3000.0]["steps"] < s[300.0]["steps"]
 
 
 @pytest.mark.yade
@@ -158,5 +204,8 @@ def test_settle_validates_before_work(tmp_path):
         settle.check_args(str(good), "x.h5", "hertz", 0.0, 1e-6, 10, 0, 1, 0.2)
     with pytest.raises(ValueError, match="min_steps="):
         settle.check_args(str(good), "x.h5", "hertz", 1e-3, 1e-6, 10, 20, 1, 0.2)
+    for bad in (0.5, 2e4):
+        with pytest.raises(ValueError, match=r"g_scale=.*\[1, 10000\]"):
+            settle.check_args(str(good), "x.h5", "hertz", 1e-3, 1e-6, 10, 0, 1, 0.2, g_scale=bad)
     with pytest.raises(SystemExit):
         settle.main(["--packing", "nope.h5", "--out", "x.h5"])
