@@ -86,7 +86,7 @@ emt-test: | $(SETUP) ## EMT tests only (tests/emt, ~5 s)
 PACK_SRC    := postprocess/measures.py postprocess/h5md.py postprocess/schema.py
 TABLE1_N    := $(if $(filter command line environment,$(origin N)),$(N),16000)
 SETTLE_ARGS ?=
-.PHONY: packings table1 packing-bench settle
+.PHONY: packings table1 table1-settled packing-bench settle
 
 runs/packings/aniso-N%-s$(SEED).h5: yade_scripts/powell.py $(PACK_SRC) | $(SETUP)
 	@mkdir -p $(@D)
@@ -105,13 +105,22 @@ table1: runs/packings/table1-N$(TABLE1_N)-s$(SEED).json ## Table I: both packing
 	@$(PY) -m postprocess.table1 --aniso runs/packings/aniso-N$(TABLE1_N)-s$(SEED).h5 \
 	  --iso runs/packings/iso-N$(TABLE1_N)-s$(SEED).h5 --json $< --no-figures
 
+table1-settled: runs/aniso-N$(TABLE1_N)-s$(SEED)/settled.h5 postprocess/table1.py ## Table I's gravitational row on the settled packing (settles it first if needed)
+	@$(PY) -m postprocess.table1 --settled $< --no-figures
+
 packing-bench: | $(SETUP) ## generation time of both packings at N = 1000, 4000, 16000 and the scaling exponent
 	$(PY) benchmarks/bench_packing.py
 
 # settled state under gravity between rigid walls (+ settled.yade.gz for the compression stage)
-runs/$(PACKING)-N$(N)-s$(SEED)/settled.h5: runs/packings/$(PACKING)-N$(N)-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+# (pattern rules: `make table1-settled` asks for N = 16000 while N keeps its default)
+runs/aniso-N%-s$(SEED)/settled.h5: runs/packings/aniso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
 	@mkdir -p $(@D)
 	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
+
+# the isotropic cube has no gravity step (Sec. III B; yade_scripts/settle.py): walls only
+runs/iso-N%-s$(SEED)/settled.h5: runs/packings/iso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+	@mkdir -p $(@D)
+	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) --no-gravity $(SETTLE_ARGS)
 
 ifeq ($(suffix $(PACKING)),.h5)
 $(RUN)/settled.h5: $(PACKING_FILE) yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)

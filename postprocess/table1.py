@@ -2,6 +2,7 @@
 
     /usr/bin/python3 -m postprocess.table1 --aniso runs/packings/aniso-N16000-s1.h5 \\
         --iso runs/packings/iso-N16000-s1.h5 [--json runs/packings/table1-N16000-s1.json] [--no-figures]
+    /usr/bin/python3 -m postprocess.table1 --settled runs/aniso-N2000-s1/settled.h5 --no-figures
 
 Which measured number is set beside each paper value (docs/packings.md, "Table I"):
 
@@ -13,6 +14,13 @@ Which measured number is set beside each paper value (docs/packings.md, "Table I
 
 The other readings (box with walls, bulk window, all particles / non-rattlers) are
 printed too and all go to the JSON.
+
+The paper's gravitational k is "before this gravitational step" (Sec. III A), but its ε
+is where the consolidation starts from ("the fabric measure decreases regularly from the
+value in Table I", Sec. III C), i.e. the settled packing; ``--settled`` adds the row
+measured on a settling product
+(:func:`settled_summary`): k = ``k_dem`` (YADE's contacts: overlapping pairs), φ =
+``phi_heap`` (walls' base × top of the highest sphere), ε = ``eps_dem``.
 """
 from __future__ import annotations
 
@@ -29,6 +37,7 @@ PAPER = {"iso": {"k": 6.27, "phi": 0.646, "eps": 0.002},
 
 #: summary keys compared with the paper's (k, φ, ε)
 READING = {"aniso": {"k": "k_walls", "phi": "phi_box", "eps": "eps"},
+           "settled": {"k": "k_dem", "phi": "phi_heap", "eps": "eps_dem"},
            "iso": {"k": "periodic_k_nonrattler", "phi": "periodic_phi_box", "eps": "periodic_eps"}}
 
 EXTRA = ("phi_box", "phi_walls", "phi_bulk", "k", "k_walls", "k_bulk", "k_nonrattler", "eps", "eps_walls",
@@ -36,8 +45,61 @@ EXTRA = ("phi_box", "phi_walls", "phi_bulk", "k", "k_walls", "k_bulk", "k_nonrat
          "generation_time_s")
 
 
-def measured(path):
-    """Summary, parameters of a packing product."""
+#: geometric contact tolerances (× mean diameter) at which a settled state is also measured
+SETTLED_TOLS = (1e-4, 1e-3)
+
+
+def settled_summary(path, tols=SETTLED_TOLS, bulk_margin=2.0):
+    """Table I measures of the last state of a settling product.
+
+    Parameters
+    ----------
+    path : str
+        Settling product (kind ``settle``).
+    tols : sequence of float
+        Gap tolerances [× mean diameter] of the geometric contact counts.
+    bulk_margin : float
+        Distance of the bulk window from the walls and from the heap's top [mean diameters].
+
+    Returns
+    -------
+    dict
+        ``k_dem``, ``k_dem_nonrattler``, ``eps_dem`` (YADE's contacts, from the product's
+        summary), ``phi_heap`` (solid fraction between the walls up to the top of the
+        highest sphere), ``phi_bulk`` (NaN in a box narrower than twice the margin), and per tolerance t ``k_tol<t>``,
+        ``k_nonrattler_tol<t>``, ``eps_tol<t>``; with ``steps``, ``converged``,
+        ``g_scale``, ``max_overlap_D`` of the settling.
+    """
+    from postprocess import measures as ms
+    from postprocess.h5md import Product
+    with Product(path) as p:
+        if p.kind != "settle":
+            raise ValueError(f"{path!r} is a {p.kind!r} product; --settled needs a settling product")
+        pos, edges, _ = p.last_positions()
+        _, rad = p.particles()
+        summ, prm = p.summary, p.parameters
+    D = 2.0 * float(np.mean(rad))
+    lo, hi = edges[:, 0].copy(), edges[:, 1].copy()
+    hi[2] = float(np.max(pos[:, 2] + rad))  # the heap, not the empty space under the top wall
+    wide = np.all(hi - lo > 2 * bulk_margin * D)  # else no bulk window: phi_bulk = NaN
+    phi_bulk = ms.solid_fraction(pos, rad, lo, hi, window=ms.bulk_window(lo, hi, bulk_margin * D)) if wide else np.nan
+    out = dict(k_dem=float(summ["coordination"]), k_dem_nonrattler=float(summ["coordination_nonrattler"]),
+               eps_dem=float(summ["eps"]), phi_heap=float(ms.solid_fraction(pos, rad, lo, hi)),
+               phi_bulk=float(phi_bulk),
+               steps=int(summ["steps"]), converged=bool(summ["converged"]),
+               g_scale=float(prm.get("g_scale", 1.0)), max_overlap_D=float(summ.get("max_overlap_D", np.nan)))
+    for t in tols:
+        pairs, normals = ms.contacts_from_geometry(pos, rad, lo, hi, periodic=(False, False, False), tol=t)[:2]
+        out[f"k_tol{t:g}"] = float(ms.coordination(pairs, len(rad)))
+        out[f"k_nonrattler_tol{t:g}"] = float(ms.coordination(pairs, len(rad), remove_rattlers=True))
+        out[f"eps_tol{t:g}"] = float(ms.fabric_eps(ms.fabric_tensor(normals)))
+    return out, prm
+
+
+def measured(path, case=None):
+    """Summary, parameters of a packing product (or of a settling product for ``settled``)."""
+    if case == "settled":
+        return settled_summary(path)
     from postprocess.h5md import Product
     with Product(path) as p:
         return p.summary, p.parameters
@@ -47,18 +109,20 @@ def table(products):
     """Rows ``{case: {quantity: (paper, measured)}}`` and the full summaries."""
     rows, full = {}, {}
     for case, path in products.items():
-        s, prm = measured(path)
+        s, prm = measured(path, case)
+        keep = s if case == "settled" else {k: s[k] for k in EXTRA if k in s}
         full[case] = {"file": path, "command": prm.get("command", ""), "N": prm.get("N"),
-                      "seed": prm.get("seed"), "summary": {k: s[k] for k in EXTRA if k in s}}
-        rows[case] = {q: (PAPER[case][q], float(s[key]), key) for q, key in READING[case].items()}
+                      "seed": prm.get("seed"), "summary": keep}
+        paper = PAPER["aniso" if case == "settled" else case]
+        rows[case] = {q: (paper[q], float(s[key]), key) for q, key in READING[case].items()}
     return rows, full
 
 
 def format_table(rows, full):
     lines = ["Table I — paper vs measured (reading in brackets)",
              f"{'packing':<16}{'k paper':>9}{'k ours':>9}{'φ paper':>9}{'φ ours':>9}{'ε paper':>9}{'ε ours':>9}   N"]
-    names = {"iso": "Homogeneous", "aniso": "Gravitational"}
-    for case in ("iso", "aniso"):
+    names = {"iso": "Homogeneous", "aniso": "Gravitational", "settled": "Grav., settled"}
+    for case in ("iso", "aniso", "settled"):
         if case not in rows:
             continue
         r = rows[case]
@@ -66,7 +130,7 @@ def format_table(rows, full):
                      f"{r['eps'][0]:>9.3f}{r['eps'][1]:>9.3f}   {full[case]['N']}")
         lines.append(f"{'':<16}[k = {r['k'][2]}, φ = {r['phi'][2]}, ε = {r['eps'][2]}]")
     lines.append("")
-    for case in ("iso", "aniso"):
+    for case in ("iso", "aniso", "settled"):
         if case in full:
             s = full[case]["summary"]
             lines.append(f"{names[case]} (all readings): " + ", ".join(f"{k}={v:.4g}" for k, v in s.items()))
@@ -89,12 +153,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m postprocess.table1", description=__doc__.split("\n")[0])
     ap.add_argument("--aniso", help="Powell packing product")
     ap.add_argument("--iso", help="Jodrey–Tory packing product")
+    ap.add_argument("--settled", help="settling product (the paper's 'after the wall perturbation' row)")
     ap.add_argument("--json", help="output JSON (default: table1-<aniso stem>.json beside the packings)")
     ap.add_argument("--no-figures", action="store_true", help="do not draw the packings")
     a = ap.parse_args(argv)
-    products = {k: v for k, v in (("aniso", a.aniso), ("iso", a.iso)) if v}
+    products = {k: v for k, v in (("aniso", a.aniso), ("iso", a.iso), ("settled", a.settled)) if v}
     if not products:
-        ap.error("give --aniso and/or --iso packing products")
+        ap.error("give --aniso, --iso and/or --settled products")
     for k, v in products.items():
         if not os.path.exists(v):
             ap.error(f"--{k} {v!r}: no such file")
@@ -112,6 +177,8 @@ def main(argv=None):
     if not a.no_figures:
         from postprocess.figures import fig_packing
         for case, path in products.items():
+            if case == "settled":
+                continue
             for f in fig_packing.draw(path, path[:-3]):
                 print(f"-> {f}")
     return 0

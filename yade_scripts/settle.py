@@ -33,6 +33,10 @@ recorded. It is not unloaded back to 9.81 m/s²: done dynamically that costs mor
 settling (a 5000-step geometric ramp shook the packing, k 4.70 → 2.9, and 60 000 steps
 later it was still relaxing, ub = 1e-2, k = 4.56), for a geometric change of order δ/D
 that nothing downstream sees. ``--g-scale 1`` settles under the true gravity (hours).
+``--no-gravity`` skips the step (zero steps, the packing written as it is between its
+walls): the paper's isotropic Jodrey–Tory cube has no gravity step, and under gravity its
+loose wall layers collapse (N = 2000: ε 0.003 → 0.15, displacements up to 2.9 D), which
+would make the "isotropic" packing anisotropic; the Makefile passes it for ``PACKING=iso``.
 The kinetic-energy test uses the translational energy: a rattler spinning in its cage
 keeps its rotational energy forever (no contact, no damping) and says nothing about the
 packing being static.
@@ -160,7 +164,7 @@ def observe_state(O, gravity=None):
 
 def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_steps=MAX_STEPS,
                min_steps=MIN_STEPS, record_every=RECORD_EVERY, damping=DAMPING, g_scale=G_SCALE,
-               quiet=False):
+               gravity=True, quiet=False):
     """Settle ``packing`` under gravity; write ``out`` and its checkpoint.
 
     The scene settles under ``g_scale`` × 9.81 m/s² (module docstring).
@@ -184,6 +188,11 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
         NewtonIntegrator local damping.
     g_scale : float
         Gravity multiplier, in [1, 1e4]; 1 settles under 9.81 m/s².
+    gravity : bool
+        False: no gravity step at all — the packing is loaded between its walls and written
+        as it is (zero steps). This is the paper's isotropic protocol (Sec. III B: the
+        Jodrey–Tory cube goes to the compression without a gravity step), and what the
+        Makefile does for ``PACKING=iso``.
 
     Returns
     -------
@@ -204,7 +213,8 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     yade = import_yade()
     t0 = time.perf_counter()
     g = -float(scene.GRAVITY[2])
-    s = scene.build(packing, model=model, gravity=(0.0, 0.0, -g * g_scale), damping=damping)
+    g_on = g * g_scale if gravity else 0.0
+    s = scene.build(packing, model=model, gravity=(0.0, 0.0, -g_on), damping=damping)
     O = s["O"]
     pk = s["packing"]
     faces = s["faces"]
@@ -223,7 +233,7 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     mass = float(sum(b.state.mass for b in O.bodies if b.shape.__class__.__name__ == "Sphere"))
     H = float(faces[2, 1] - faces[2, 0])
     prm = dict(model=model, ub_tol=ub_tol, ke_tol=ke_tol, max_steps=max_steps, min_steps=min_steps,
-               record_every=record_every, damping=damping, gravity=g * g_scale, g_scale=float(g_scale),
+               record_every=record_every, damping=damping, gravity=g_on, g_scale=float(g_scale),
                packing=packing_name(pk["parameters"]),
                packing_file=os.path.abspath(packing), phi_packing=float(pk["summary"].get("phi_box", np.nan)),
                yade_version=yade_version(), G=scene.G_GLASS, nu=scene.NU_GLASS, mu=scene.MU_GLASS,
@@ -235,7 +245,7 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     w = RunWriter(out, kind="settle", parameters=prm, n_particles=n)
     w.write_particles(s["sphere_ids"], rad)
     w.set_box(periodic=(False, False, False))
-    g_now = g * g_scale
+    g_now = g_on
     obs, a = observe_state(O, g_now)
     w.append("position", 0, 0.0, a["positions"], group="particles")
     w.append("edges", 0, 0.0, faces, group="box")
@@ -283,9 +293,10 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
 
     stop, converged = "max_steps", False
     try:
-        converged = to_equilibrium()
-        if converged:
-            stop = "equilibrium"
+        if not gravity:
+            converged, stop = True, "no gravity step: the packing as it is between its walls"
+        elif to_equilibrium():
+            converged, stop = True, "equilibrium"
     except SettleError as e:
         w.summary(converged=False, stop=f"unstable: {e}", steps=int(O.iter))
         w.close()
@@ -332,6 +343,8 @@ def main(argv=None):
     ap.add_argument("--damping", type=float, default=DAMPING)
     ap.add_argument("--g-scale", type=float, default=G_SCALE,
                     help=f"gravity multiplier while settling, in [1, {G_SCALE_MAX:g}] (1 = true gravity only)")
+    ap.add_argument("--no-gravity", action="store_true",
+                    help="no gravity step: write the packing between its walls as it is (the paper's isotropic case)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
@@ -341,7 +354,7 @@ def main(argv=None):
         ap.error(str(e))
     try:
         s = run_settle(a.packing, a.out, a.model, a.ub_tol, a.ke_tol, a.max_steps, a.min_steps,
-                       a.record_every, a.damping, a.g_scale, quiet=a.quiet)
+                       a.record_every, a.damping, a.g_scale, gravity=not a.no_gravity, quiet=a.quiet)
     except SettleError as e:
         print(f"settle: UNSTABLE: {e}", file=sys.stderr)
         return 2

@@ -108,6 +108,18 @@ def test_settle_lattice_reaches_equilibrium_and_loses_nothing(lattice_packing, t
         assert 2 * 48 / 64 - 1e-9 <= k[-1] <= 2 * 144 / 64 + 1e-9
         for name in ("kinetic_energy", "fabric_eps", "solid_fraction"):
             assert p.has(name)
+    # Table I's settled reading (postprocess.table1): the simple-cubic stack has all its 144
+    # touching pairs within 1e-4 D (3 axes × 48, the horizontal ones at gap 0, the vertical
+    # ones overlapping), so k = 2·144/64 = 4.5 and A = I/3, ε = 0; φ = π/6 up to overlaps
+    from postprocess import table1
+    t, _ = table1.settled_summary(out)
+    assert t["k_tol0.0001"] == pytest.approx(4.5)
+    assert t["eps_tol0.0001"] == pytest.approx(0.0, abs=1e-9)
+    assert t["phi_heap"] == pytest.approx(np.pi / 6, rel=8 * delta / (4 * D))
+    assert t["converged"] and t["g_scale"] == settle.G_SCALE
+    assert t["k_dem"] == pytest.approx(k[-1])
+    with pytest.raises(ValueError, match="settling product"):
+        table1.settled_summary(lattice_packing)
     # the compression stage can load the checkpoint: six walls, the spheres
     from yade_scripts import observe
     from yade_scripts.yadeenv import import_yade
@@ -115,6 +127,23 @@ def test_settle_lattice_reaches_equilibrium_and_loses_nothing(lattice_packing, t
     O.load(settle.checkpoint_path(out))
     assert len(observe.Spheres(O).ids) == 64
     observe.Walls.detect(O)
+
+
+@pytest.mark.yade
+def test_no_gravity_writes_the_packing_as_it_is(lattice_packing, tmp_path):
+    """The isotropic protocol (no gravity step): zero steps, positions untouched, a loadable checkpoint."""
+    from postprocess.h5md import Product
+    from yade_scripts import settle
+    out = str(tmp_path / "settled.h5")
+    s = settle.run_settle(lattice_packing, out, gravity=False, quiet=True)
+    assert s["converged"] and "no gravity" in s["stop"] and s["steps"] == 0
+    assert s["gravity"] == 0.0 and s["max_displacement_m"] == 0.0
+    with Product(lattice_packing) as pk:
+        c0 = pk.last_positions()[0]
+    with Product(out) as p:
+        assert p.parameters["gravity"] == 0.0
+        assert np.array_equal(p.last_positions()[0], c0)
+    assert os.path.exists(settle.checkpoint_path(out))
 
 
 @pytest.mark.yade
