@@ -224,12 +224,9 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     # the stepper's estimate is soft while the geometric contacts carry no force yet
     from yade import utils
     dt_r = float(utils.RayleighWaveTimeStep())
-    newton = None
     for e in O.engines:
         if isinstance(e, yade.GlobalStiffnessTimeStepper):
             e.maxDt = 0.5 * dt_r
-        if isinstance(e, yade.NewtonIntegrator):
-            newton = e
     mass = float(sum(b.state.mass for b in O.bodies if b.shape.__class__.__name__ == "Sphere"))
     H = float(faces[2, 1] - faces[2, 0])
     prm = dict(model=model, ub_tol=ub_tol, ke_tol=ke_tol, max_steps=max_steps, min_steps=min_steps,
@@ -316,8 +313,9 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
                 self_weight_stress_Pa=self_weight_stress,
                 n_wall_contacts=int(len(a["wall_sphere"])),
                 rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()))
-    w.append("position", O.iter, O.time, a["positions"], group="particles")
-    w.append("edges", O.iter, O.time, faces, group="box")
+    if O.iter > 0:  # (no gravity step: the step-0 record is the final state)
+        w.append("position", O.iter, O.time, a["positions"], group="particles")
+        w.append("edges", O.iter, O.time, faces, group="box")
     w.summary(**summ)
     ck = checkpoint_path(out)
     from yade_scripts.stage import save_atomic
