@@ -34,7 +34,7 @@ def read_compress(path):
             s, _, v = pr.series("strain")
             ev = C.volumetric_strain(v)
             eps_v = np.interp(s_eps, s, ev) if not np.array_equal(s, s_eps) else ev
-    label = f"{prm.get('packing', '?')} s{prm.get('seed', '?')}"
+    label = f"{prm.get('packing', '?')} N={prm.get('N', prm.get('n_particles', '?'))} s{prm.get('seed', '?')}"
     return label, phi, eps_v, feps
 
 
