@@ -105,30 +105,32 @@ table1: runs/packings/table1-N$(TABLE1_N)-s$(SEED).json ## Table I: both packing
 	@$(PY) -m postprocess.table1 --aniso runs/packings/aniso-N$(TABLE1_N)-s$(SEED).h5 \
 	  --iso runs/packings/iso-N$(TABLE1_N)-s$(SEED).h5 --json $< --no-figures
 
-table1-settled: runs/aniso-N$(TABLE1_N)-s$(SEED)/settled.h5 postprocess/table1.py ## Table I's gravitational row on the settled packing (settles it first if needed)
+table1-settled: runs/aniso-N$(TABLE1_N)-s$(SEED)/$(MODEL)/settled.h5 postprocess/table1.py ## Table I's gravitational row on the settled packing (settles it first if needed)
 	@$(PY) -m postprocess.table1 --settled $< --no-figures
 
 packing-bench: | $(SETUP) ## generation time of both packings at N = 1000, 4000, 16000 and the scaling exponent
 	$(PY) benchmarks/bench_packing.py
 
-# settled state under gravity between rigid walls (+ settled.yade.gz for the compression stage)
+# settled state under gravity between rigid walls (+ settled.yade.gz for the compression stage),
+# one per contact model: its overlaps are an equilibrium of that model's law (a Hertz-settled
+# state under linear springs holds 1000x its forces and explodes when gravity goes off).
 # (pattern rules: `make table1-settled` asks for N = 16000 while N keeps its default)
-runs/aniso-N%-s$(SEED)/settled.h5: runs/packings/aniso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+runs/aniso-N%-s$(SEED)/$(MODEL)/settled.h5: runs/packings/aniso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
 	@mkdir -p $(@D)
 	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
 
 # the isotropic cube has no gravity step (Sec. III B; yade_scripts/settle.py): walls only
-runs/iso-N%-s$(SEED)/settled.h5: runs/packings/iso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+runs/iso-N%-s$(SEED)/$(MODEL)/settled.h5: runs/packings/iso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
 	@mkdir -p $(@D)
 	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) --no-gravity $(SETTLE_ARGS)
 
 ifeq ($(suffix $(PACKING)),.h5)
-$(RUN)/settled.h5: $(PACKING_FILE) yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+$(MODEL_DIR)/settled.h5: $(PACKING_FILE) yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
 	@mkdir -p $(@D)
 	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
 endif
 
-settle: $(RUN)/settled.h5 ## gravity settling of the packing (PACKING, N, SEED, MODEL)
+settle: $(MODEL_DIR)/settled.h5 ## gravity settling of the packing (PACKING, N, SEED, MODEL)
 # --- end packings ---
 
 # --- triaxial (issue 5) ---
@@ -139,7 +141,7 @@ DEM_CORE    := yade_scripts/stage.py yade_scripts/observe.py yade_scripts/params
 
 compress: $(MODEL_DIR)/compressed.h5 ## isotropic compression of the settled packing (φ, ε, Z, p recorded)
 
-$(MODEL_DIR)/compressed.h5: $(RUN)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
+$(MODEL_DIR)/compressed.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
 	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --out $@
 
 $(TRIAX).h5: $(MODEL_DIR)/compressed.h5 yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)

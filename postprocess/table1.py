@@ -2,7 +2,7 @@
 
     /usr/bin/python3 -m postprocess.table1 --aniso runs/packings/aniso-N16000-s1.h5 \\
         --iso runs/packings/iso-N16000-s1.h5 [--json runs/packings/table1-N16000-s1.json] [--no-figures]
-    /usr/bin/python3 -m postprocess.table1 --settled runs/aniso-N2000-s1/settled.h5 --no-figures
+    /usr/bin/python3 -m postprocess.table1 --settled runs/aniso-N2000-s1/hertz/settled.h5 --no-figures
 
 Which measured number is set beside each paper value (docs/packings.md, "Table I"):
 

@@ -1,6 +1,6 @@
 """Isotropic compression of a settled packing to φ ≈ 0.64 (Sec. III C of the paper).
 
-    python -m yade_scripts.compress --settled runs/aniso-N2000-s1/settled.h5 \\
+    python -m yade_scripts.compress --settled runs/aniso-N2000-s1/hertz/settled.h5 \\
         --model hertz --out runs/aniso-N2000-s1/hertz/compressed.h5
 
 Protocol (docs/dem.md, "Compression"):
@@ -101,6 +101,10 @@ class Compact(Phase):
         if p > 0.5 * c.p_cap and c.meta.get("creep_start") is None:
             # near jamming: from here on the assembly creeps
             c.meta["creep_start"], c.meta["creep_start_time"] = int(it), float(c.O.time)
+        elif p < 0.25 * c.p_cap and c.meta.get("creep_start") is not None:
+            # the pressure fell back: that was a transient (e.g. a release of stored elastic
+            # energy), not the jammed assembly creeping; the creep clock starts again later
+            c.meta["creep_start"] = c.meta["creep_start_time"] = None
         # window of the jam test: the last stretch in which the unthrottled walls would have
         # compacted by jam_nominal (in time, so the same for any time step)
         t = float(c.O.time)
@@ -245,7 +249,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
                  inertial_number=1e-3, p_cap=50e3, dt_safety=0.5, damping=0.2, record_phi=5e-4,
                  ub_tol=0.01, creep_strain=0.07, relax_max_steps=3000, checkpoint_seconds=180.0,
                  progress_seconds=10.0, quiet=False,
-                 extra_parameters=None, validate=True):
+                 extra_parameters=None, validate=True, require_load=True):
     """Run the compression stage; return the product path.
 
     Parameters
@@ -280,6 +284,12 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         0.07 is ~20 000 steps of the Hertz model at 50 kPa.
     relax_max_steps : int
         Step limit of the relaxation.
+    validate : bool
+        Check the parameters' ranges first (False only for test scenes).
+    require_load : bool
+        Raise :class:`~yade_scripts.stage.Instability` if the final state is no contact
+        network (coordination < 2): a gas is no input for the triaxial stage.
+        False for preparation steps whose output is compressed again (test stand-ins).
     """
     if validate:
         PRM.validate_compress(phi_target, mu_compaction, inertial_number, model, dt_safety, p_cap)
@@ -306,6 +316,13 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         L0 = faces[:, 1] - faces[:, 0]
         PRM.validate_scene(L0, spheres.radius)
         mu = S.sphere_friction(O)
+        settled_with = S.loaded_model(O)
+        if settled_with is not None and settled_with != model:
+            # the settled overlaps are an equilibrium of their own law: a state settled under
+            # 1000 g with Hertz holds ~1000× its forces under linear springs and explodes
+            raise PRM.ParameterError(
+                f"model={model!r}: {src} was settled with {settled_with!r}; settle the packing with "
+                f"--model {model} (make keeps one settled state per model, runs/<run>/<MODEL>/settled.h5)")
         dropped = S.use_model(O, model)   # before the engines: reads the loaded law
         S.build_engines(O, walls, model, dt_safety=dt_safety, damping=damping)
         d = 2.0 * float(spheres.radius.mean())
@@ -368,6 +385,16 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     ctx.mu_now = mu
     obs = ctx.record()
     reached = obs["solid_fraction"] >= phi_target
+    if require_load and obs["coordination"] < 2.0:
+        # not a solid (a jammed sphere packing has ≥ 4 contacts per sphere): the next stage
+        # would confine a gas and measure noise as a yield point
+        why = (f"the compressed state is no contact network: coordination {obs['coordination']:.3g} < 2, "
+               f"p = {units.kPa(obs['mean_pressure']):.3g} kPa, φ = {obs['solid_fraction']:.4f}; "
+               f"compaction: {reasons.get('compact', '')}")
+        writer.summary(phi_reached=obs["solid_fraction"], phi_target_reached=False, stop=f"unstable: {why}",
+                       p_final=obs["mean_pressure"], coordination_final=obs["coordination"])
+        writer.close()
+        raise Instability(why)
     writer.summary(phi_reached=obs["solid_fraction"], phi_target_reached=bool(reached),
                    p_final=obs["mean_pressure"], coordination_final=obs["coordination"],
                    coordination_nonrattler_final=obs["coordination_nonrattler"],

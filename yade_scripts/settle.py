@@ -48,7 +48,7 @@ time step) and the checkpoint ``<out minus .h5>.yade.gz`` the compression stage 
 Command line::
 
     /usr/bin/python3 -m yade_scripts.settle --packing runs/packings/aniso-N2000-s1.h5 \\
-        --out runs/aniso-N2000-s1/settled.h5 [--model hertz]
+        --out runs/aniso-N2000-s1/hertz/settled.h5 [--model hertz]
 """
 from __future__ import annotations
 

@@ -416,11 +416,12 @@ def loaded_model(O):
 def use_model(O, model):
     """Make a loaded scene's materials and contacts those of ``model``.
 
-    The settled checkpoint is shared by both models and FrictMat's ``poisson`` means ν for
-    Hertz–Mindlin but k_t/k_n for the linear law (``scene.poisson_parameter``); so the
-    materials get the model's value, and if the scene was run with the other model its
-    contacts (whose physics objects belong to that model) are dropped and recreated by the
-    collider at the next step — the compression starts frictionless anyway.
+    FrictMat's ``poisson`` means ν for Hertz–Mindlin but k_t/k_n for the linear law
+    (``scene.poisson_parameter``); so the materials get the model's value, and if the scene
+    was run with the other model its contacts (whose physics objects belong to that model)
+    are dropped and recreated by the collider at the next step. (The compression refuses a
+    settled state of the other model before calling this: its overlaps are an equilibrium of
+    that model's law, docs/dem.md.)
 
     Returns
     -------

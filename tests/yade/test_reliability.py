@@ -43,6 +43,37 @@ def test_scene_too_small_for_its_box(tmp_path):
         run_compress(path, str(tmp_path / "c.h5"), quiet=True)
 
 
+def test_compress_refuses_a_state_settled_with_another_law(lab, compressed):
+    """Settled overlaps are an equilibrium of their own contact law: Hertz → linear is refused.
+
+    (Fed to linear springs, a state settled under 1000 g with Hertz holds ~1000× its forces,
+    explodes when gravity goes off and once ended its compaction as a gas, p = 0, k = 0.005.)
+    """
+    from yade_scripts.compress import input_checkpoint, run_compress
+    out = str(lab / "cross_model.h5")
+    t = time.time()
+    with pytest.raises(ParameterError, match=r"model='linear'.*settled with 'hertz'"):
+        run_compress(input_checkpoint(compressed), out, model="linear", quiet=True)
+    assert time.time() - t < 10.0 and not os.path.exists(out) and not os.path.exists(out + ".part")
+
+
+def test_compaction_that_ends_as_a_gas_is_refused(tmp_path):
+    """A compaction whose end state has no contact network stops with a diagnosis, .part kept.
+
+    Provoked with a cloud at φ ≈ 0.31 and a target φ = 0.32 it reaches before the spheres touch.
+    """
+    from scenes import loose_scene
+    from yade_scripts.compress import run_compress
+    from yade_scripts.stage import Instability
+    path, n = loose_scene(str(tmp_path / "cloud.yade.gz"), n=200, phi=0.31)
+    out = str(tmp_path / "c.h5")
+    with pytest.raises(Instability, match="no contact network: coordination"):
+        run_compress(path, out, phi_target=0.32, inertial_number=1e-2, validate=False, quiet=True)
+    assert not os.path.exists(out)
+    with Product(out + ".part") as p:
+        assert "unstable" in p.summary["stop"] and p.summary["coordination_final"] < 2
+
+
 def test_oversized_time_step_is_caught(lab, compressed):
     from yade_scripts.stage import Instability
     from yade_scripts.triaxial import run_triaxial
