@@ -153,7 +153,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m postprocess.table1", description=__doc__.split("\n")[0])
     ap.add_argument("--aniso", help="Powell packing product")
     ap.add_argument("--iso", help="Jodrey–Tory packing product")
-    ap.add_argument("--settled", help="settling product (the paper's 'after the wall perturbation' row)")
+    ap.add_argument("--settled", help="settling product: Table I's gravitational row measured on the settled packing (the paper's ε is the settled one)")
     ap.add_argument("--json", help="output JSON (default: table1-<aniso stem>.json beside the packings)")
     ap.add_argument("--no-figures", action="store_true", help="do not draw the packings")
     a = ap.parse_args(argv)
