@@ -203,7 +203,8 @@ def analyse(records, baseline=None, tol=0.02):
 
     A knob's settings share the packing of the baseline seed (paired comparison), so
     their error bars are the runs' own standard errors; changing N changes the packing,
-    so for N the baseline seed scatter is added in quadrature.
+    so each N row averages all the seeds run at that N (error SD/√n), and a single-seed
+    N row gets the baseline seed scatter added in quadrature.
 
     Returns
     -------
@@ -218,7 +219,9 @@ def analyse(records, baseline=None, tol=0.02):
         knobs = {}
         for knob in KNOBS:
             extra = sd if knob == "N" and np.isfinite(sd) else 0.0
-            rows = convergence(records, knob, b, tol=tol, extra_err=extra)
+            # N changes the packing anyway: its rows average every seed run at that N
+            bk = {k: v for k, v in b.items() if k != "seed"} if knob == "N" else b
+            rows = convergence(records, knob, bk, tol=tol, extra_err=extra)
             if len(rows) < 2:
                 continue
             knobs[knob] = rows

@@ -94,3 +94,17 @@ def test_analyse_adds_seed_scatter_to_N_only_and_figure_plots_it():
     fig = fig_study.make_figure({"tol": 0.02, "analysis": {"800000": res}})
     x, y = lines_by_gid(fig)["knob:inertial_number:800"]
     np.testing.assert_allclose(y, [100 * abs(rows_I[v]["deviation"]) for v in (1e-2, 1e-3, 1e-4)])
+
+
+def test_analyse_pools_the_seeds_of_each_N():
+    """N rows average every seed at that N (SD/√n); the other knobs stay at the baseline seed."""
+    from postprocess.study import BASELINE, analyse
+    recs = _records(lambda N: 0.30, [2000], seeds=(1, 2, 3), noise=0.01, knob="N")
+    recs += _records(lambda N: 0.33, [4000], seeds=(1, 2), noise=0.01, knob="N")
+    res = analyse(recs, baseline=dict(BASELINE), tol=0.02)[8e5]
+    rows = {r["value"]: r for r in res["knobs"]["N"]}
+    assert rows[2000]["n"] == 3 and rows[4000]["n"] == 2
+    q2 = [r["q_over_p"] for r in recs if r["N"] == 2000]
+    assert rows[2000]["q_over_p"] == pytest.approx(np.mean(q2))
+    assert rows[2000]["err"] == pytest.approx(np.std(q2, ddof=1) / np.sqrt(3))
+    assert rows[4000]["reference"] and rows[2000]["deviation"] == pytest.approx(np.mean(q2) / rows[4000]["q_over_p"] - 1)
