@@ -114,15 +114,11 @@ packing-bench: | $(SETUP) ## generation time of both packings at N = 1000, 4000,
 # settled state under gravity between rigid walls (+ settled.yade.gz for the compression stage),
 # one per contact model: its overlaps are an equilibrium of that model's law (a Hertz-settled
 # state under linear springs holds 1000x its forces and explodes when gravity goes off).
-# (pattern rules: `make table1-settled` asks for N = 16000 while N keeps its default)
-runs/aniso-N%-s$(SEED)/$(MODEL)/settled.h5: runs/packings/aniso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
+# (a pattern rule: `make table1-settled` asks for N = 16000 while N keeps its default). The
+# isotropic cube has no gravity step (Sec. III B; yade_scripts/settle.py): walls only.
+runs/%/$(MODEL)/settled.h5: runs/packings/%.h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
 	@mkdir -p $(@D)
-	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(SETTLE_ARGS)
-
-# the isotropic cube has no gravity step (Sec. III B; yade_scripts/settle.py): walls only
-runs/iso-N%-s$(SEED)/$(MODEL)/settled.h5: runs/packings/iso-N%-s$(SEED).h5 yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
-	@mkdir -p $(@D)
-	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) --no-gravity $(SETTLE_ARGS)
+	$(PY) -m yade_scripts.settle --packing $< --out $@ --model $(MODEL) $(if $(filter iso-%,$*),--no-gravity) $(SETTLE_ARGS)
 
 ifeq ($(suffix $(PACKING)),.h5)
 $(MODEL_DIR)/settled.h5: $(PACKING_FILE) yade_scripts/settle.py yade_scripts/scene.py | $(SETUP)
