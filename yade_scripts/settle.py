@@ -302,6 +302,7 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
     from postprocess import measures as ms
     # the stress the self-weight puts on the floor: what g_scale must keep ≪ the stresses of the next stages
     self_weight_stress = mass * g_now / float((faces[0, 1] - faces[0, 0]) * (faces[1, 1] - faces[1, 0]))
+    overlap = max_overlap(a)
     summ = dict(converged=converged, stop=stop, steps=int(O.iter), gravity=g_now,
                 time_simulated_s=float(O.time), wall_time_s=time.perf_counter() - t0,
                 unbalanced_force=obs["unbalanced_force"], kinetic_energy_J=obs["kinetic_energy"],
@@ -309,7 +310,7 @@ def run_settle(packing, out, model="hertz", ub_tol=UB_TOL, ke_tol=KE_TOL, max_st
                 coordination=obs["coordination"], coordination_nonrattler=obs["coordination_nonrattler"],
                 eps=obs["fabric_eps"], phi_box=obs["solid_fraction"], n_lost=int(n - len(a["positions"])),
                 max_displacement_m=float(disp.max()), mean_displacement_m=float(disp.mean()),
-                max_overlap_m=max_overlap(a), max_overlap_D=max_overlap(a) / D,
+                max_overlap_m=overlap, max_overlap_D=overlap / D,
                 self_weight_stress_Pa=self_weight_stress,
                 n_wall_contacts=int(len(a["wall_sphere"])),
                 rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()))
