@@ -140,6 +140,11 @@ compress: $(MODEL_DIR)/compressed.h5 ## isotropic compression of the settled pac
 $(MODEL_DIR)/compressed.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
 	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --out $@
 
+# the same compression ended under a stress servo at p_cap instead of walls at rest (the
+# study's compaction_end knob; the linear model needs it: docs/dem.md)
+$(MODEL_DIR)/compressed-servo.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
+	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --relax servo --out $@
+
 $(TRIAX).h5: $(MODEL_DIR)/compressed.h5 yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)
 	$(PY) -m yade_scripts.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
 	  --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)")

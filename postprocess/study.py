@@ -36,10 +36,17 @@ KNOBS = {
     "dt_safety": "min",         # smaller steps integrate better
     "record_strain": "min",     # denser records locate the plateau better
     "model": None,              # no order: compared, not converged
+    "compaction_end": None,     # how the compression ended (walls at rest | stress servo)
 }
+#: extra contexts in which a knob is compared: the linear model does not survive the
+#: fixed-wall end of the compaction (docs/dem.md), so Hertz and linear are also compared
+#: after a servo-controlled end
+CONTEXTS = {"model": ({"compaction_end": "servo"},)}
 #: the baseline of the study: the defaults of ``make triaxial`` (Makefile N, I; triaxial.py dt, interval)
 BASELINE = {"packing": "aniso", "N": 2000, "seed": 1, "model": "hertz", "inertial_number": 1e-3,
-            "dt_safety": 0.5, "record_strain": 1e-3}
+            "dt_safety": 0.5, "record_strain": 1e-3, "compaction_end": "walls"}
+#: the value of a setting key in products made before the key existed
+DEFAULTS = {"compaction_end": "walls"}
 #: the keys that define one setting (plus P, packing and seed)
 SETTING_KEYS = ("P", "packing", "seed") + tuple(KNOBS)
 
@@ -71,7 +78,7 @@ def collect(paths, log=None):
             continue
         row = run_row(c)
         prm, summ = c.parameters, _summary(path)
-        rec = {k: _num(prm.get(k)) for k in SETTING_KEYS}
+        rec = {k: _num(prm.get(k, DEFAULTS.get(k))) for k in SETTING_KEYS}
         rec["path"] = path
         rec["status"] = row["status"]
         qp = row["q_Pa"] / row["p_Pa"] if row["p_Pa"] else np.nan
@@ -122,10 +129,10 @@ def convergence(records, knob, baseline, tol=0.02, extra_err=0.0):
         raise ValueError(f"knob={knob!r} unknown; allowed: {sorted(KNOBS)}")
     fixed = {k: v for k, v in baseline.items() if k != knob}
     sel = [r for r in records if r["status"] == "ok"
-           and all(_same(r.get(k), v) for k, v in fixed.items())]
+           and all(_same(r.get(k, DEFAULTS.get(k)), v) for k, v in fixed.items())]
     groups = {}
     for r in sel:
-        groups.setdefault(r[knob], []).append(r)
+        groups.setdefault(r.get(knob, DEFAULTS.get(knob)), []).append(r)
     if not groups:
         return []
     rows = []
@@ -194,7 +201,7 @@ def seed_scatter(records, baseline):
     """SD of q/p over the seeds at the baseline (packing-to-packing scatter), NaN if < 2 seeds."""
     fixed = {k: v for k, v in baseline.items() if k != "seed"}
     v = [r["q_over_p"] for r in records if r["status"] == "ok"
-         and all(_same(r.get(k), x) for k, x in fixed.items())]
+         and all(_same(r.get(k, DEFAULTS.get(k)), x) for k, x in fixed.items())]
     return float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
 
 
@@ -221,13 +228,14 @@ def analyse(records, baseline=None, tol=0.02):
             extra = sd if knob == "N" and np.isfinite(sd) else 0.0
             # N changes the packing anyway: its rows average every seed run at that N
             bk = {k: v for k, v in b.items() if k != "seed"} if knob == "N" else b
-            rows = convergence(records, knob, bk, tol=tol, extra_err=extra)
-            if len(rows) < 2:
-                continue
-            knobs[knob] = rows
+            for ctx in ({},) + CONTEXTS.get(knob, ()):
+                rows = convergence(records, knob, dict(bk, **ctx), tol=tol, extra_err=extra)
+                if len(rows) < 2:
+                    continue
+                knobs[knob_key(knob, ctx)] = rows
         pts, names = [], []
         for knob, rows in knobs.items():
-            if KNOBS[knob] is None:
+            if KNOBS.get(knob) is None:   # unordered, or a knob in another context
                 continue
             for r in rows:
                 pts.append((r["particle_steps"], abs(r["deviation"]) + r["deviation_err"]))
@@ -239,13 +247,18 @@ def analyse(records, baseline=None, tol=0.02):
     return out
 
 
+def knob_key(knob, ctx):
+    """Name of a knob's table: the knob, or ``"model (compaction_end=servo)"`` in a context."""
+    return knob if not ctx else f"{knob} (" + ", ".join(f"{k}={v}" for k, v in ctx.items()) + ")"
+
+
 def format_report(result, tol):
     lines = []
     for P, res in result.items():
         lines.append(f"\n=== P = {P / 1e3:g} kPa   (seed-to-seed SD of q/p at the baseline: "
                      f"{res['seed_sd']:.4f})")
         for knob, rows in res["knobs"].items():
-            lines.append(f"{knob}   (reference: {'baseline' if KNOBS[knob] is None else 'the most accurate value'})")
+            lines.append(f"{knob}   (reference: {'baseline' if KNOBS.get(knob) is None else 'the most accurate value'})")
             lines.append(f"{'value':>10} {'n':>2} {'q/p':>8} {'±':>7} {'dev %':>7} {'±':>6} {'shear s':>8} "
                          f"{'p-steps':>9}")
             for r in rows:
@@ -253,7 +266,7 @@ def format_report(result, tol):
                              f"{100 * r['deviation']:7.2f} {100 * r['deviation_err']:6.2f} {r['wall_s']:8.1f} "
                              f"{r['particle_steps']:9.2e}" + ("  ref" if r["reference"] else ""))
             best = cheapest_within(rows, tol)
-            if best is not None and KNOBS[knob] is not None:
+            if best is not None and KNOBS.get(knob) is not None:
                 lines.append(f"  cheapest within {100 * tol:g} % (deviation + error bar): {knob} = {best['value']}")
         bad = [r for r in res.get("not_reached", [])]
         if bad:

@@ -16,7 +16,12 @@ Protocol (docs/dem.md, "Compression"):
    (``creep_strain`` of nominal volumetric strain since p first reached p_cap/2). In a
    walled box φ = 0.64 is out of reach even for frictionless spheres (docs/dem.md); the
    φ reached is reported.
-2. *relax* — walls stop; the assembly relaxes until the unbalanced force is small.
+2. *relax* — ``relax="walls"`` (default): the walls stop and the assembly relaxes at fixed
+   volume until the unbalanced force is small. ``relax="servo"``: the walls are
+   stress-controlled at ``p_cap`` instead (``stressMask=7``), so the network stays loaded
+   while it relaxes. A frictionless assembly below isostaticity (k < 6) unjams at fixed
+   volume: the linear model's does (k 4.06 → 0.20, docs/dem.md), Hertz's loses 3/4 of its
+   pressure; under the servo both keep their load.
 3. friction restored to the material's μ, a last record, the checkpoint
    ``compressed.yade.gz`` for the triaxial stage, and the product ``compressed.h5``.
 
@@ -65,7 +70,7 @@ def input_parameters(path):
     from postprocess.h5md import Product
     with Product(h5) as p:
         prm = p.parameters
-    keep = ("packing", "N", "seed", "packing_file", "phi_packing")
+    keep = ("packing", "N", "seed", "packing_file", "phi_packing", "compaction_end")
     return {k: prm[k] for k in keep if k in prm}
 
 
@@ -159,8 +164,13 @@ class Relax(Compact):
 
     def setup(self):
         t = self.tsc
-        t.stressMask = 0
-        t.goal1 = t.goal2 = t.goal3 = 0.0
+        if self.ctx.relax == "servo":
+            # hold the mean pressure: the walls follow the assembly as it relaxes
+            t.stressMask = 7
+            t.goal1 = t.goal2 = t.goal3 = -self.ctx.p_cap
+        else:
+            t.stressMask = 0
+            t.goal1 = t.goal2 = t.goal3 = 0.0
         self.start = self.O.iter
 
     def tick(self):
@@ -173,12 +183,15 @@ class Relax(Compact):
         if not hasattr(self, "start"):
             self.start = c.O.iter
         n = c.O.iter - self.start
-        if n >= c.relax_min_steps and ub < c.ub_tol:
+        held = c.relax != "servo" or abs(obs["mean_pressure"] - c.p_cap) < c.servo_tol * c.p_cap
+        if n >= c.relax_min_steps and ub < c.ub_tol and held:
             c.record()
-            self.stop(f"relaxed: unbalanced force {ub:.3g} < {c.ub_tol:g} after {n} steps")
+            self.stop(f"relaxed ({c.relax}): unbalanced force {ub:.3g} < {c.ub_tol:g} after {n} steps"
+                      + (f", p = {units.kPa(obs['mean_pressure']):.2f} kPa" if c.relax == "servo" else ""))
         elif n >= c.relax_max_steps:
             c.record()
-            self.stop(f"relax step limit {c.relax_max_steps} reached with unbalanced force {ub:.3g}")
+            self.stop(f"relax ({c.relax}) step limit {c.relax_max_steps} reached with unbalanced force {ub:.3g}, "
+                      f"p = {units.kPa(obs['mean_pressure']):.2f} kPa")
         c.runner.maybe(self)
 
     def progress(self):
@@ -247,7 +260,7 @@ class Context:
 
 def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0,
                  inertial_number=1e-3, p_cap=50e3, dt_safety=0.5, damping=0.2, record_phi=5e-4,
-                 ub_tol=0.01, creep_strain=0.07, relax_max_steps=3000, checkpoint_seconds=180.0,
+                 ub_tol=0.01, creep_strain=0.07, relax="walls", relax_max_steps=3000, checkpoint_seconds=180.0,
                  progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True, require_load=True):
     """Run the compression stage; return the product path.
@@ -282,6 +295,9 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         strain rate, the same for both contact models): near jamming frictionless spheres
         creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴ steps (docs/dem.md);
         0.07 is ~20 000 steps of the Hertz model at 50 kPa.
+    relax : {"walls", "servo"}
+        End of the compaction: walls at rest (fixed volume), or walls stress-controlled at
+        ``p_cap`` (the network stays loaded; the frictionless linear model needs it).
     relax_max_steps : int
         Step limit of the relaxation.
     validate : bool
@@ -292,7 +308,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         False for preparation steps whose output is compressed again (test stand-ins).
     """
     if validate:
-        PRM.validate_compress(phi_target, mu_compaction, inertial_number, model, dt_safety, p_cap)
+        PRM.validate_compress(phi_target, mu_compaction, inertial_number, model, dt_safety, p_cap, relax)
     src = input_checkpoint(settled)
     if not os.path.exists(src):
         raise FileNotFoundError(f"no settled checkpoint {src} (make {settled})")
@@ -334,7 +350,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         prm = {"model": model, "phi_target": phi_target, "mu_compaction": mu_compaction, "mu": mu,
                "inertial_number_compaction": inertial_number, "p_cap": p_cap, "strain_rate": rate,
                "dt_safety": dt_safety, "damping": damping, "record_phi": record_phi,
-               "ub_tol": ub_tol, "creep_strain": creep_strain, "gravity": 0.0, "input": os.path.abspath(src),
+               "ub_tol": ub_tol, "creep_strain": creep_strain, "compaction_end": relax, "gravity": 0.0, "input": os.path.abspath(src),
                "yade_version": yade_version(), "n_particles": len(spheres.ids),
                "contacts_recreated": bool(dropped)}
         prm.update(input_parameters(settled))
@@ -350,6 +366,7 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
     cfg = dict(phi_target=phi_target, p_cap=p_cap, rate=meta["rate"], record_phi=record_phi,
                max_record_steps=4000, relax_record_steps=1000, relax_min_steps=500,
                relax_max_steps=relax_max_steps, creep_strain=creep_strain, ub_tol=ub_tol, ke_max=0.05, tick_every=10,
+               relax=relax, servo_tol=0.05,
                dt_min=1e-3 * S.rayleigh_dt(O), jam_fraction=0.1, jam_nominal=5e-3)
     phase_name = O.tags["lab_phase"]
     ctx = Context(O, writer, walls, spheres, meta["L0"], mu_compaction, cfg)
@@ -427,6 +444,8 @@ def main(argv=None):
                     help="stop compaction at this mean pressure if phi_target is out of reach [kPa]")
     ap.add_argument("--creep-strain", type=float, default=0.07,
                     help="compaction limit after p first reaches p_cap/2, as nominal volumetric strain")
+    ap.add_argument("--relax", default="walls",
+                    help="end of compaction: walls (at rest, fixed volume) | servo (stress-controlled at p_cap)")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -436,7 +455,7 @@ def main(argv=None):
         run_compress(a.settled, a.out, model=a.model, phi_target=a.phi_target,
                      mu_compaction=a.mu_compaction, inertial_number=a.inertial_number,
                      p_cap=units.from_kPa(a.p_cap_kPa), dt_safety=a.dt_safety, damping=a.damping,
-                     creep_strain=a.creep_strain,
+                     creep_strain=a.creep_strain, relax=a.relax,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     except PRM.ParameterError as e:
         print(f"compress: {e}", file=sys.stderr)

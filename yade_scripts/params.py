@@ -11,6 +11,8 @@ import os
 
 #: contact models (docs/dem.md: "Contact models")
 MODELS = ("hertz", "linear")
+#: how the isotropic compaction ends (yade_scripts/compress.py): walls at rest, or a stress servo at p_cap
+COMPACTION_ENDS = ("walls", "servo")
 #: named packings of the packings engineer (a path to an ``.h5`` product is also allowed)
 PACKINGS = ("aniso", "iso")
 
@@ -84,6 +86,13 @@ def validate_model(model):
     return model
 
 
+def validate_choice(name, value, allowed):
+    """Return ``value`` if it is one of ``allowed``, else raise :class:`ParameterError` naming ``name``."""
+    if value not in allowed:
+        raise ParameterError(f"{name}={value!r} is unknown; allowed: {', '.join(allowed)}")
+    return value
+
+
 def validate_packing(packing):
     """A named packing (:data:`PACKINGS`) or an existing ``.h5`` file."""
     if packing in PACKINGS:
@@ -147,7 +156,7 @@ def validate_triaxial(P, inertial_number=1e-3, model="hertz", packing=None, N=No
 
 
 def validate_compress(phi_target=0.64, mu_compaction=0.0, inertial_number=1e-3, model="hertz",
-                      dt_safety=0.5, p_cap=50e3):
+                      dt_safety=0.5, p_cap=50e3, relax="walls"):
     """Check the parameters of the isotropic compaction; return them as a dict (SI).
 
     ``p_cap`` [Pa] is the mean pressure at which compaction stops if ``phi_target`` is
@@ -157,7 +166,7 @@ def validate_compress(phi_target=0.64, mu_compaction=0.0, inertial_number=1e-3, 
             "mu_compaction": _in_range("mu_compaction", mu_compaction),
             "inertial_number": _in_range("inertial_number", inertial_number),
             "model": validate_model(model), "dt_safety": _in_range("dt_safety", dt_safety),
-            "p_cap": _in_range("P", p_cap)}
+            "p_cap": _in_range("P", p_cap), "relax": validate_choice("relax", relax, COMPACTION_ENDS)}
 
 
 def validate_scene(box_size, radii, solid_fraction=None):

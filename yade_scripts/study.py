@@ -33,23 +33,28 @@ PLANS = {
              "N": [500, 1000, 2000, 4000, 8000, 16000],
              "dt_safety": [0.2, 0.35, 0.5, 0.8],
              "record_strain": [2.5e-4, 5e-4, 1e-3, 2e-3],
-             "model": ["hertz", "linear"],
+             "compaction_end": ["walls", "servo"],
              "seed": [1, 2, 3]},
     "standard": {"P": [800e3, 5000e3],
                  "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4, 1e-4],
                  "N": [500, 1000, 2000, 4000, 8000],
                  "dt_safety": [0.2, 0.35, 0.5, 0.8],
                  "record_strain": [2.5e-4, 5e-4, 1e-3, 2e-3],
-                 "model": ["hertz", "linear"],
+                 "compaction_end": ["walls", "servo"],
                  "seed": [1, 2, 3]},
     "quick": {"P": [800e3, 5000e3],
               "inertial_number": [1e-2, 3e-3, 1e-3, 3e-4],
               "N": [500, 1000, 2000, 4000],
               "dt_safety": [0.35, 0.5, 0.8],
               "record_strain": [5e-4, 1e-3, 2e-3],
-              "model": ["hertz", "linear"],
+              "compaction_end": ["walls", "servo"],
               "seed": [1, 2, 3]},
 }
+
+#: settings that change two knobs at once, in every plan: the linear model against Hertz
+#: (the servo-ended Hertz row of "compaction_end") — the linear model does not survive the
+#: fixed-wall end of the compaction (it unjams at fixed volume, docs/dem.md)
+PAIRS = ({"model": "linear", "compaction_end": "servo"},)
 
 #: relative cost of a setting (time steps × spheres), for ordering: steps ∝ 1/(I · dt_safety)
 def relative_cost(s):
@@ -79,13 +84,16 @@ def settings(plan):
                 if key not in seen:
                     seen.add(key)
                     out.append(s)
+        for pair in PAIRS:
+            out.append(dict(BASELINE, P=P, **pair))
     return sorted(out, key=lambda s: (relative_cost(s), s["P"]))
 
 
 def tag(s):
     """Directory name of a setting."""
+    end = "" if s.get("compaction_end", "walls") == "walls" else f"-{s['compaction_end']}"
     return (f"{s['packing']}-N{s['N']}-s{s['seed']}-{s['model']}-I{s['inertial_number']:g}"
-            f"-dt{s['dt_safety']:g}-rec{s['record_strain']:g}")
+            f"-dt{s['dt_safety']:g}-rec{s['record_strain']:g}{end}")
 
 
 def product(s, root=os.path.join("runs", "study")):
@@ -93,13 +101,14 @@ def product(s, root=os.path.join("runs", "study")):
 
 
 def compressed(s):
-    """The compressed product ``make compress`` writes for this setting (Makefile naming)."""
-    return os.path.join("runs", f"{s['packing']}-N{s['N']}-s{s['seed']}", s["model"], "compressed.h5")
+    """The compressed product make writes for this setting (Makefile naming)."""
+    end = "" if s.get("compaction_end", "walls") == "walls" else f"-{s['compaction_end']}"
+    return os.path.join("runs", f"{s['packing']}-N{s['N']}-s{s['seed']}", s["model"], f"compressed{end}.h5")
 
 
 def commands(s, make="make", python=sys.executable):
     """The two commands of one setting: make the compressed state, then shear."""
-    mk = [make, "--no-print-directory", "compress", f"PACKING={s['packing']}", f"N={s['N']}",
+    mk = [make, "--no-print-directory", compressed(s), f"PACKING={s['packing']}", f"N={s['N']}",
           f"SEED={s['seed']}", f"MODEL={s['model']}"]
     tx = [python, "-m", "yade_scripts.triaxial", "--compressed", compressed(s), "--model", s["model"],
           "--P-kPa", f"{s['P'] / 1e3:g}", "--I", f"{s['inertial_number']:g}", "--dt-safety", f"{s['dt_safety']:g}",

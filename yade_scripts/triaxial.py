@@ -418,7 +418,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
                "vtk_strains": list(vtk) or "none", "yade_version": yade_version(),
                "n_particles": len(spheres.ids), "packing": "unknown", "N": len(spheres.ids),
                "seed": -1}
-        prm.update({k: v for k, v in prm_in.items() if k in ("packing", "N", "seed", "packing_file")})
+        prm.update({k: v for k, v in prm_in.items() if k in ("packing", "N", "seed", "packing_file", "compaction_end")})
         prm["N"] = len(spheres.ids)
         prm.update(extra_parameters or {})
         writer = observe.fast_writer(RunWriter(out, kind="triaxial", parameters=prm,

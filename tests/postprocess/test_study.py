@@ -108,3 +108,21 @@ def test_analyse_pools_the_seeds_of_each_N():
     assert rows[2000]["q_over_p"] == pytest.approx(np.mean(q2))
     assert rows[2000]["err"] == pytest.approx(np.std(q2, ddof=1) / np.sqrt(3))
     assert rows[4000]["reference"] and rows[2000]["deviation"] == pytest.approx(np.mean(q2) / rows[4000]["q_over_p"] - 1)
+
+
+def test_analyse_compares_the_models_after_the_servo_end():
+    """The linear model exists only with compaction_end = servo: its table compares it with
+    the servo-ended Hertz run (same packing), and records without the key count as walls."""
+    from postprocess.study import BASELINE, analyse
+    base = _records(lambda v: 0.32, [1e-3], seeds=(1,))           # no compaction_end key: walls
+    servo = _records(lambda v: 0.30, [1e-3], seeds=(1,))
+    servo[0]["compaction_end"] = "servo"
+    linear = _records(lambda v: 0.27, [1e-3], seeds=(1,))
+    linear[0].update(compaction_end="servo", model="linear")
+    res = analyse(base + servo + linear, baseline=dict(BASELINE), tol=0.02)[8e5]["knobs"]
+    assert "model" not in res                                    # no linear run ended by walls
+    ends = {r["value"]: r for r in res["compaction_end"]}
+    assert ends["walls"]["reference"] and ends["servo"]["deviation"] == pytest.approx(0.30 / 0.32 - 1)
+    models = {r["value"]: r for r in res["model (compaction_end=servo)"]}
+    assert models["hertz"]["reference"] and models["hertz"]["q_over_p"] == pytest.approx(0.30)
+    assert models["linear"]["deviation"] == pytest.approx(0.27 / 0.30 - 1)

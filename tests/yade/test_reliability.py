@@ -74,6 +74,31 @@ def test_compaction_that_ends_as_a_gas_is_refused(tmp_path):
         assert "unstable" in p.summary["stop"] and p.summary["coordination_final"] < 2
 
 
+def test_servo_end_of_compaction_holds_p_cap(lab, compressed):
+    """relax="servo": the compaction ends with the walls stress-controlled at p_cap, so the
+    relaxed state carries p_cap (±5 %) with its network, where fixed walls let it unload."""
+    from yade_scripts.compress import run_compress
+    out = str(lab / "compressed_servo.h5")
+    run_compress(str(lab / "dense.yade.gz"), out, relax="servo", quiet=True)
+    with Product(out) as p:
+        s, prm = p.summary, p.parameters
+        pres = p.f["/observables/mean_pressure/value"][()]
+    assert prm["compaction_end"] == "servo"
+    assert "relaxed (servo)" in s["relax_stop"] or "step limit" in s["relax_stop"]
+    assert abs(s["p_final"] - prm["p_cap"]) < 0.05 * prm["p_cap"], (s["p_final"], s["relax_stop"])
+    assert abs(pres[-1] - prm["p_cap"]) < 0.05 * prm["p_cap"]
+    assert s["coordination_final"] > 4.0
+    with Product(compressed) as p:   # the default product says how it ended
+        assert p.parameters["compaction_end"] == "walls"
+
+
+def test_unknown_compaction_end_is_refused(tmp_path):
+    from yade_scripts.compress import run_compress
+    from yade_scripts.params import ParameterError
+    with pytest.raises(ParameterError, match="relax='fixed' is unknown; allowed: walls, servo"):
+        run_compress(str(tmp_path / "none.yade.gz"), str(tmp_path / "c.h5"), relax="fixed")
+
+
 def test_oversized_time_step_is_caught(lab, compressed):
     from yade_scripts.stage import Instability
     from yade_scripts.triaxial import run_triaxial
