@@ -133,7 +133,7 @@ settle: $(MODEL_DIR)/settled.h5 ## gravity settling of the packing (PACKING, N, 
 # compress: settled packing -> φ ≈ 0.64 (docs/dem.md); triaxial: confine to P, shear at constant p.
 TRIAX       := $(MODEL_DIR)/triax_P$(P)_I$(I)
 DEM_CORE    := yade_scripts/stage.py yade_scripts/observe.py yade_scripts/params.py postprocess/partition.py
-.PHONY: compress triaxial triaxial-bench
+.PHONY: compress triaxial triaxial-bench threads-bench
 
 compress: $(MODEL_DIR)/compressed.h5 ## isotropic compression of the settled packing (φ, ε, Z, p recorded)
 
@@ -165,6 +165,10 @@ triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at c
 
 triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)
 	$(PY) benchmarks/bench_triaxial.py
+
+threads-bench: | $(SETUP) ## ms per DEM step against N (2000, 4000, 8000) with 1 and 2 OpenMP threads
+	@for n in 2000 4000 8000; do $(MAKE) --no-print-directory runs/packings/aniso-N$$n-s1.h5 SEED=1; done
+	$(PY) benchmarks/bench_threads.py
 # --- end triaxial ---
 
 # --- loci and figures (issue 6) ---
