@@ -19,6 +19,7 @@ export MPLBACKEND := Agg
 ##   PACKING  aniso (Powell deposition) | iso (Jodrey-Tory) | path/to/packing.h5   (default aniso)
 ##   SEED     random seed of the packing generator                        (default 1)
 ##   MODEL    contact model: hertz (Hertz-Mindlin) | linear (spring-dashpot)   (default hertz)
+##            (linear ends its compression under a stress servo: docs/dem.md)
 ##   I        target inertial number of the shear stage                   (default 1e-3)
 ##   VTK      strains at which to write VTK snapshots, e.g. VTK="0 0.01 0.05" (default none)
 ##   TABLE    yade-batch table for `make batch`        (default yade_scripts/tables/fig8.table)
@@ -140,10 +141,11 @@ compress: $(MODEL_DIR)/compressed.h5 ## isotropic compression of the settled pac
 $(MODEL_DIR)/compressed.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
 	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --out $@
 
-# the same compression ended under a stress servo at p_cap instead of walls at rest (the
-# study's compaction_end knob; the linear model needs it: docs/dem.md)
-$(MODEL_DIR)/compressed-servo.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
-	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --relax servo --out $@
+# compressed.h5 ends the compaction the model's way (walls at rest for hertz, a stress servo
+# at p_cap for linear, which unjams at fixed volume: docs/dem.md); compressed-<end>.h5 the
+# other way (end = walls | servo: the study's compaction_end knob)
+$(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 yade_scripts/compress.py $(DEM_CORE) | $(SETUP)
+	$(PY) -m yade_scripts.compress --settled $< --model $(MODEL) --relax $* --out $@
 
 $(TRIAX).h5: $(MODEL_DIR)/compressed.h5 yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)
 	$(PY) -m yade_scripts.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \

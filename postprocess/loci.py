@@ -36,7 +36,9 @@ from .runs import GROUP_KEYS, RUNS_DIR, TRIAXIAL_GLOB, find_triaxial, load_triax
 
 DEFAULT_OUT = os.path.join("results", "loci")
 DEFAULT_SLIDING = 0.1
-_FIT_KEYS = ("packing", "model", "N", "inertial_number")
+_FIT_KEYS = ("packing", "model", "N", "inertial_number", "compaction_end")
+#: what makes a sweep point: the runs averaged over seeds share all of these
+_POINT_KEYS = ("packing", "P_Pa", "model", "N", "inertial_number", "compaction_end")
 
 
 # ------------------------------------------------------------------------------------------
@@ -50,7 +52,9 @@ def _sweep_values(prm):
     packing = prm.get("packing", "")
     return {"packing": str(packing), "P_Pa": float(prm.get("P", np.nan)),
             "model": str(prm.get("model", "")), "N": int(prm.get("N", -1)),
-            "inertial_number": float(prm.get("inertial_number", np.nan))}
+            "inertial_number": float(prm.get("inertial_number", np.nan)),
+            # products made before the servo end existed ended with the walls at rest
+            "compaction_end": str(prm.get("compaction_end", "walls"))}
 
 
 def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
@@ -106,13 +110,13 @@ def aggregate(rows):
     for r in rows:
         if r["status"] != "ok":
             continue
-        key = tuple(r[k] for k in ("packing", "P_Pa", "model", "N", "inertial_number"))
+        key = tuple(r[k] for k in _POINT_KEYS)
         groups.setdefault(key, []).append(r)
     points = []
-    for key in sorted(groups, key=lambda k: (k[0], k[2], k[3], k[4], k[1])):
+    for key in sorted(groups, key=lambda k: (k[0], k[2], k[3], k[4], k[5], k[1])):
         g = groups[key]
         pt = _blank(schema.LOCI_POINTS)
-        pt.update(dict(zip(("packing", "P_Pa", "model", "N", "inertial_number"), key)))
+        pt.update(dict(zip(_POINT_KEYS, key)))
         n = len(g)
         pt["n_seeds"] = n
         pt["seeds"] = ";".join(str(r["seed"]) for r in sorted(g, key=lambda r: r["seed"]))

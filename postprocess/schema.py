@@ -180,6 +180,7 @@ _SWEEP = (
     Column("model", "1", "s", "contact model: hertz | linear"),
     Column("N", "1", "i", "number of spheres"),
     Column("inertial_number", "1", "f", "target inertial number of the shear stage"),
+    Column("compaction_end", "1", "s", "how the compression ended: walls (at rest) | servo (at p_cap)"),
 )
 
 LOCI_RUNS = _SWEEP + (
@@ -225,6 +226,7 @@ LOCI_FITS = (
     Column("model", "1", "s", "contact model"),
     Column("N", "1", "i", "number of spheres"),
     Column("inertial_number", "1", "f", "inertial number"),
+    Column("compaction_end", "1", "s", "how the compression ended: walls | servo"),
     Column("fit", "1", "s", "origin (q = M p) | intercept (q = M p + c)"),
     Column("n_points", "1", "i", "sweep points fitted"),
     Column("M", "1", "f", "slope dq/dp (paper's q)"),

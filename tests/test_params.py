@@ -55,3 +55,13 @@ def test_scene_too_small_for_its_box():
         validate_scene([1e-3] * 3, np.full(10, 1.5e-4))
     phi = validate_scene([1.5e-3] * 3, np.full(100, 1.5e-4))
     assert phi == pytest.approx(100 * np.pi / 6 * 0.3e-3 ** 3 / 1.5e-3 ** 3)
+
+
+def test_each_model_has_its_compaction_end():
+    """Hertz keeps the walls-at-rest end (the study's baseline); the frictionless linear
+    assembly unjams at fixed volume, so it ends under the servo; an unknown model is refused."""
+    from yade_scripts.params import ParameterError, default_compaction_end
+    assert default_compaction_end("hertz") == "walls"
+    assert default_compaction_end("linear") == "servo"
+    with pytest.raises(ParameterError, match="model='spring' is unknown"):
+        default_compaction_end("spring")

@@ -16,10 +16,10 @@ Protocol (docs/dem.md, "Compression"):
    (``creep_strain`` of nominal volumetric strain since p first reached p_cap/2). In a
    walled box φ = 0.64 is out of reach even for frictionless spheres (docs/dem.md); the
    φ reached is reported.
-2. *relax* — ``relax="walls"`` (default): the walls stop and the assembly relaxes at fixed
+2. *relax* — ``relax="walls"`` (Hertz's default): the walls stop and the assembly relaxes at fixed
    volume until the unbalanced force is small. ``relax="servo"``: the walls are
-   stress-controlled at ``p_cap`` instead (``stressMask=7``), so the network stays loaded
-   while it relaxes. A frictionless assembly below isostaticity (k < 6) unjams at fixed
+   stress-controlled at ``p_cap`` instead (``stressMask=7``; the linear model's default), so
+   the network stays loaded while it relaxes. A frictionless assembly below isostaticity (k < 6) unjams at fixed
    volume: the linear model's does (k 4.06 → 0.20, docs/dem.md), Hertz's loses 3/4 of its
    pressure; under the servo both keep their load.
 3. friction restored to the material's μ, a last record, the checkpoint
@@ -260,7 +260,7 @@ class Context:
 
 def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0,
                  inertial_number=1e-3, p_cap=50e3, dt_safety=0.5, damping=0.2, record_phi=5e-4,
-                 ub_tol=0.01, creep_strain=0.07, relax="walls", relax_max_steps=3000, checkpoint_seconds=180.0,
+                 ub_tol=0.01, creep_strain=0.07, relax=None, relax_max_steps=3000, checkpoint_seconds=180.0,
                  progress_seconds=10.0, quiet=False,
                  extra_parameters=None, validate=True, require_load=True):
     """Run the compression stage; return the product path.
@@ -295,9 +295,11 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         strain rate, the same for both contact models): near jamming frictionless spheres
         creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴ steps (docs/dem.md);
         0.07 is ~20 000 steps of the Hertz model at 50 kPa.
-    relax : {"walls", "servo"}
+    relax : {"walls", "servo"}, optional
         End of the compaction: walls at rest (fixed volume), or walls stress-controlled at
         ``p_cap`` (the network stays loaded; the frictionless linear model needs it).
+        Default: the model's, :func:`yade_scripts.params.default_compaction_end` (walls
+        for Hertz, servo for linear).
     relax_max_steps : int
         Step limit of the relaxation.
     validate : bool
@@ -307,6 +309,8 @@ def run_compress(settled, out, model="hertz", phi_target=0.64, mu_compaction=0.0
         network (coordination < 2): a gas is no input for the triaxial stage.
         False for preparation steps whose output is compressed again (test stand-ins).
     """
+    if relax is None and model in PRM.MODELS:
+        relax = PRM.default_compaction_end(model)
     if validate:
         PRM.validate_compress(phi_target, mu_compaction, inertial_number, model, dt_safety, p_cap, relax)
     src = input_checkpoint(settled)
@@ -444,8 +448,9 @@ def main(argv=None):
                     help="stop compaction at this mean pressure if phi_target is out of reach [kPa]")
     ap.add_argument("--creep-strain", type=float, default=0.07,
                     help="compaction limit after p first reaches p_cap/2, as nominal volumetric strain")
-    ap.add_argument("--relax", default="walls",
-                    help="end of compaction: walls (at rest, fixed volume) | servo (stress-controlled at p_cap)")
+    ap.add_argument("--relax", default=None,
+                    help="end of compaction: walls (at rest, fixed volume) | servo (stress-controlled at p_cap); "
+                         "default walls for hertz, servo for linear")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)

@@ -13,6 +13,8 @@ import os
 MODELS = ("hertz", "linear")
 #: how the isotropic compaction ends (yade_scripts/compress.py): walls at rest, or a stress servo at p_cap
 COMPACTION_ENDS = ("walls", "servo")
+#: each model's default end: the frictionless linear assembly unjams at fixed volume (docs/dem.md)
+COMPACTION_END_DEFAULT = {"hertz": "walls", "linear": "servo"}
 #: named packings of the packings engineer (a path to an ``.h5`` product is also allowed)
 PACKINGS = ("aniso", "iso")
 
@@ -84,6 +86,11 @@ def validate_model(model):
     if model not in MODELS:
         raise ParameterError(f"model={model!r} is unknown; allowed: {', '.join(MODELS)}")
     return model
+
+
+def default_compaction_end(model):
+    """How the compression of ``model`` ends unless told: ``"walls"`` (Hertz) or ``"servo"`` (linear)."""
+    return COMPACTION_END_DEFAULT[validate_model(model)]
 
 
 def validate_choice(name, value, allowed):

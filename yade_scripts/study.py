@@ -101,8 +101,11 @@ def product(s, root=os.path.join("runs", "study")):
 
 
 def compressed(s):
-    """The compressed product make writes for this setting (Makefile naming)."""
-    end = "" if s.get("compaction_end", "walls") == "walls" else f"-{s['compaction_end']}"
+    """The compressed product make writes for this setting (Makefile naming): ``compressed.h5``
+    for the model's default end of the compaction, ``compressed-<end>.h5`` for the other."""
+    from yade_scripts.params import default_compaction_end
+    end = s.get("compaction_end", "walls")
+    end = "" if end == default_compaction_end(s["model"]) else f"-{end}"
     return os.path.join("runs", f"{s['packing']}-N{s['N']}-s{s['seed']}", s["model"], f"compressed{end}.h5")
 
 

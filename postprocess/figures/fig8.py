@@ -22,25 +22,29 @@ MARKERS = {"aniso": "s", "iso": "D"}
 
 
 def groups(points):
-    """``{(packing, model, N, I): row indices}`` of the points table, sorted."""
+    """``{(packing, model, N, I, compaction_end): row indices}`` of the points table, sorted."""
     out = {}
+    ends = points.get("compaction_end")   # absent in tables written before it existed
     for i in range(len(points["packing"])):
         key = (str(points["packing"][i]), str(points["model"][i]), int(points["N"][i]),
-               float(points["inertial_number"][i]))
+               float(points["inertial_number"][i]), "walls" if ends is None else str(ends[i]))
         out.setdefault(key, []).append(i)
     return dict(sorted(out.items()))
 
 
 def _label(key, multi):
-    packing, model, N, I = key
+    packing, model, N, I, end = key
     base = style.packing_style(packing)["label"]
-    return f"{base} ({model}, N={N}, I={I:g})" if multi else base
+    tail = "" if end == "walls" else f", {end}-ended compaction"
+    return f"{base} ({model}, N={N}, I={I:g}{tail})" if multi else base
 
 
 def fit_row(fits, key, kind):
+    ends = fits.get("compaction_end")
     for j in range(len(fits["fit"])):
         if (str(fits["packing"][j]), str(fits["model"][j]), int(fits["N"][j]),
-                float(fits["inertial_number"][j])) == key and fits["fit"][j] == kind:
+                float(fits["inertial_number"][j]), "walls" if ends is None else str(ends[j])) == key \
+                and fits["fit"][j] == kind:
             return {k: fits[k][j] for k in fits}
     return None
 
@@ -50,7 +54,8 @@ def make_figure(tables, residuals=True):
 
     Line gids (all in kPa): ``points:<packing>`` (markers), ``fit_origin:<packing>``,
     ``fit_intercept:<packing>``, ``resid:<packing>``; with several models/N/I the
-    gid suffix is ``<packing>/<model>/N<N>/I<I>``.
+    gid suffix is ``<packing>/<model>/N<N>/I<I>`` (``/servo`` appended for a servo-ended
+    compaction).
     """
     pts, fits = tables["points"], tables["fits"]
     gr = groups(pts)
@@ -66,7 +71,8 @@ def make_figure(tables, residuals=True):
     pmax = float(np.nanmax(pts["p_Pa"])) * 1.08
     for key, idx in gr.items():
         packing = key[0]
-        suffix = packing if not multi else f"{packing}/{key[1]}/N{key[2]}/I{key[3]:g}"
+        suffix = packing if not multi else (f"{packing}/{key[1]}/N{key[2]}/I{key[3]:g}"
+                                            + ("" if key[4] == "walls" else f"/{key[4]}"))
         st = style.packing_style(packing)
         p, q = style.kpa(pts["p_Pa"][idx]), style.kpa(pts["q_Pa"][idx])
         pe, qe = style.kpa(pts["p_err_Pa"][idx]), style.kpa(pts["q_err_Pa"][idx])

@@ -1,4 +1,5 @@
 """postprocess.loci: locus table from synthetic products, fits, schema round trip."""
+import os
 import numpy as np
 import pytest
 
@@ -109,3 +110,19 @@ def test_main_writes_files(tmp_path, capsys):
     assert (tmp_path / "res" / "loci.h5").exists() and (tmp_path / "res" / "loci_points.csv").exists()
     assert "1/1 runs reached" in capsys.readouterr().out
     assert loci.main(["--runs", str(tmp_path / "nothing")]) == 1
+
+
+def test_compaction_ends_are_separate_points(tmp_path):
+    """Runs that differ only in how their compression ended are two sweep points, not two
+    seeds of one; a product without the key counts as the walls-at-rest end."""
+    root = tmp_path / "runs"
+    write_triaxial(triax_path(root, "aniso", 800e3, seed=1), P=800e3, qT_inf=0.15 * 800e3, n=400)
+    servo = os.path.join(str(root), "aniso-N500-s1", "servo", "triax_P800.h5")
+    write_triaxial(servo, P=800e3, qT_inf=0.10 * 800e3, n=400,
+                   extra_parameters={"compaction_end": "servo"})
+    t = loci.build(loci.find_triaxial(str(root)))
+    pts = t["points"]
+    assert sorted(pts["compaction_end"]) == ["servo", "walls"] and list(pts["n_seeds"]) == [1, 1]
+    by_end = {e: q for e, q in zip(pts["compaction_end"], pts["q_Pa"])}
+    assert by_end["walls"] - by_end["servo"] == pytest.approx(0.05 * 800e3, rel=0.1)
+    assert sorted(t["fits"]["compaction_end"]) == ["servo", "servo", "walls", "walls"]
