@@ -154,13 +154,14 @@ def series_path(group: str, name: str) -> str:
 #                              command, sources (JSON list of product paths)
 #     /loci/runs/<col>      one row per triaxial product        (LOCI_RUNS)
 #     /loci/points/<col>    one row per sweep point, seeds averaged   (LOCI_POINTS)
-#     /loci/fits/<col>      Mohr–Coulomb fits per packing/model/N/I   (LOCI_FITS)
+#     /loci/fits/<col>      Mohr–Coulomb fits per packing/model/N/I/compaction_end   (LOCI_FITS)
 #
 # The CSV companions ``<stem>_runs.csv``, ``<stem>_points.csv``, ``<stem>_fits.csv`` have
 # the same columns in the same order, SI units (unit in the column name), one header
 # line. q is the paper's q = (σ_xx − σ_zz)/2 (tension-positive σ); p = −tr σ/3.
 
-LOCI_VERSION = 1
+#: 2: compaction_end column (a sweep key) added
+LOCI_VERSION = 2
 LOCI = "/loci"
 
 
