@@ -16,12 +16,13 @@ Protocol (docs/dem.md, "Compression"):
    (``creep_strain`` of nominal volumetric strain since p first reached p_cap/2). In a
    walled box φ = 0.64 is out of reach even for frictionless spheres (docs/dem.md); the
    φ reached is reported.
-2. *relax* — ``relax="walls"`` (Hertz's default): the walls stop and the assembly relaxes at fixed
-   volume until the unbalanced force is small. ``relax="servo"``: the walls are
-   stress-controlled at ``p_cap`` instead (``stressMask=7``; the linear model's default), so
-   the network stays loaded while it relaxes. A frictionless assembly below isostaticity (k < 6) unjams at fixed
-   volume: the linear model's does (k 4.06 → 0.20, docs/dem.md), Hertz's loses 3/4 of its
-   pressure; under the servo both keep their load.
+2. *relax* — ``relax="walls"`` (Hertz's default): the walls stop and the assembly relaxes
+   at fixed volume until the unbalanced force is small. ``relax="servo"`` (the linear
+   model's default): the walls are stress-controlled at ``p_cap`` instead (``stressMask=7``),
+   so the network stays loaded while it relaxes. A frictionless assembly below isostaticity
+   (k < 6) unjams at fixed volume: the linear model's does (k 4.06 → 0.20, docs/dem.md),
+   Hertz's keeps its contacts but loses most of its pressure; under the servo both keep
+   their load.
 3. friction restored to the material's μ, a last record, the checkpoint
    ``compressed.yade.gz`` for the triaxial stage, and the product ``compressed.h5``.
 
