@@ -83,9 +83,7 @@ def quasi_static_warning(inertial_number):
 
 def validate_model(model):
     """Return ``model`` if it is one of :data:`MODELS`, else raise :class:`ParameterError`."""
-    if model not in MODELS:
-        raise ParameterError(f"model={model!r} is unknown; allowed: {', '.join(MODELS)}")
-    return model
+    return validate_choice("model", model, MODELS)
 
 
 def default_compaction_end(model):
