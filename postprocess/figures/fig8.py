@@ -21,14 +21,18 @@ from ._common import LOCI_FILE, MissingInput, parser, run_main
 MARKERS = {"aniso": "s", "iso": "D"}
 
 
+def _key(table, i):
+    """``(packing, model, N, I, compaction_end)`` of row ``i`` of a points or fits table."""
+    ends = table.get("compaction_end")   # absent in tables written before it existed
+    return (str(table["packing"][i]), str(table["model"][i]), int(table["N"][i]),
+            float(table["inertial_number"][i]), "walls" if ends is None else str(ends[i]))
+
+
 def groups(points):
     """``{(packing, model, N, I, compaction_end): row indices}`` of the points table, sorted."""
     out = {}
-    ends = points.get("compaction_end")   # absent in tables written before it existed
     for i in range(len(points["packing"])):
-        key = (str(points["packing"][i]), str(points["model"][i]), int(points["N"][i]),
-               float(points["inertial_number"][i]), "walls" if ends is None else str(ends[i]))
-        out.setdefault(key, []).append(i)
+        out.setdefault(_key(points, i), []).append(i)
     return dict(sorted(out.items()))
 
 
@@ -40,11 +44,8 @@ def _label(key, multi):
 
 
 def fit_row(fits, key, kind):
-    ends = fits.get("compaction_end")
     for j in range(len(fits["fit"])):
-        if (str(fits["packing"][j]), str(fits["model"][j]), int(fits["N"][j]),
-                float(fits["inertial_number"][j]), "walls" if ends is None else str(ends[j])) == key \
-                and fits["fit"][j] == kind:
+        if _key(fits, j) == key and fits["fit"][j] == kind:
             return {k: fits[k][j] for k in fits}
     return None
 
