@@ -41,14 +41,13 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--repeat", type=int, default=2)
     a = ap.parse_args(argv)
-    for n in a.n:
-        p = os.path.join(ROOT, "runs", "packings", f"aniso-N{n}-s1.h5")
+    packings = {n: os.path.join(ROOT, "runs", "packings", f"aniso-N{n}-s1.h5") for n in a.n}
+    for n, p in packings.items():
         if not os.path.exists(p):
             ap.error(f"--n {n}: no packing {p}; make it with `make packings N={n}`")
     print(f"{'N':>6} {'threads':>7} {'ms/step (best)':>15} {'us/particle-step':>17} {'speed-up':>9}")
     with tempfile.TemporaryDirectory() as tmp:
-        for n in a.n:
-            p = os.path.join(ROOT, "runs", "packings", f"aniso-N{n}-s1.h5")
+        for n, p in packings.items():
             best = {}
             for t in (1, 2):
                 best[t] = min(stage_seconds(p, a.steps, t, tmp) for _ in range(a.repeat)) / a.steps

@@ -63,6 +63,10 @@ def input_checkpoint(path):
     raise ValueError(f"{path!r}: expected a product .h5 or a checkpoint .yade.gz")
 
 
+#: the parameters a product hands on to the next stage's product (provenance of the sweep)
+CARRIED_PARAMETERS = ("packing", "N", "seed", "packing_file", "compaction_end")
+
+
 def input_parameters(path):
     """``/parameters`` of the input product (packing, N, seed, ...) if it exists, else {}."""
     h5 = path if path.endswith(".h5") else path[: -len(".yade.gz")] + ".h5"
@@ -71,7 +75,7 @@ def input_parameters(path):
     from postprocess.h5md import Product
     with Product(h5) as p:
         prm = p.parameters
-    keep = ("packing", "N", "seed", "packing_file", "phi_packing", "compaction_end")
+    keep = CARRIED_PARAMETERS + ("phi_packing",)
     return {k: prm[k] for k in keep if k in prm}
 
 

@@ -368,7 +368,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
     confined_checkpoint : str, optional
         Also save the confined state there (``.yade.gz``; the benchmark starts from it).
     """
-    from yade_scripts.compress import input_checkpoint, input_parameters
+    from yade_scripts.compress import CARRIED_PARAMETERS, input_checkpoint, input_parameters
     src = input_checkpoint(compressed)
     prm_in = input_parameters(compressed)
     if model is None:  # the compressed product's
@@ -418,7 +418,7 @@ def run_triaxial(compressed, out, P, inertial_number=1e-3, model=None, dt_safety
                "vtk_strains": list(vtk) or "none", "yade_version": yade_version(),
                "n_particles": len(spheres.ids), "packing": "unknown", "N": len(spheres.ids),
                "seed": -1}
-        prm.update({k: v for k, v in prm_in.items() if k in ("packing", "N", "seed", "packing_file", "compaction_end")})
+        prm.update({k: v for k, v in prm_in.items() if k in CARRIED_PARAMETERS})
         prm["N"] = len(spheres.ids)
         prm.update(extra_parameters or {})
         writer = observe.fast_writer(RunWriter(out, kind="triaxial", parameters=prm,

@@ -94,7 +94,6 @@ def test_servo_end_of_compaction_holds_p_cap(lab, compressed):
 
 def test_unknown_compaction_end_is_refused(tmp_path):
     from yade_scripts.compress import run_compress
-    from yade_scripts.params import ParameterError
     with pytest.raises(ParameterError, match="relax='fixed' is unknown; allowed: walls, servo"):
         run_compress(str(tmp_path / "none.yade.gz"), str(tmp_path / "c.h5"), relax="fixed")
 
