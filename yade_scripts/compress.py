@@ -146,8 +146,10 @@ class CompressConfig:
     require_load: bool = True
     preparation: str = "handover"
     p_handover: float = 200e3
-    load_steps: int = 20000
-    fade_steps: int = 10000
+    #: the short hand-over: 8000 + 4000 steps keep ε, φ and Z of the 20 000 + 10 000 route
+    #: within their seed scatter at 2.4x fewer steps (docs/dem.md, "Speed of the preparation")
+    load_steps: int = 8000
+    fade_steps: int = 4000
     wall_speed: float = 1.0
     phi_bulk_target: float = 0.636
     densify_max_steps: int = 200_000
@@ -760,8 +762,9 @@ def main(argv=None):
                     " (default handover: walls loaded under gravity, gravity faded; docs/dem.md)")
     ap.add_argument("--p-handover-kPa", type=float, default=200.0,
                     help="wall stress of the hand-over and of the compressed state [kPa]")
-    ap.add_argument("--load-steps", type=int, default=20000, help="steps of the wall ramp to p_handover")
-    ap.add_argument("--fade-steps", type=int, default=10000, help="steps of the gravity fade")
+    ap.add_argument("--load-steps", type=int, default=CompressConfig.load_steps,
+                    help="steps of the wall ramp to p_handover")
+    ap.add_argument("--fade-steps", type=int, default=CompressConfig.fade_steps, help="steps of the gravity fade")
     ap.add_argument("--wall-speed", type=float, default=1.0, help="TriaxialStressController max_vel [m/s]")
     ap.add_argument("--phi-bulk-target", type=float, default=0.636,
                     help="bulk solid fraction the dense preparation densifies to (frictionless)")
