@@ -28,6 +28,9 @@ export MPLBACKEND := Agg
 ##            crystal, which softens after its peak and has no plateau: docs/dem.md)
 ##   PREP     settle+compress (settle, compress, then confine and shear) | none (a PACKING=path.h5
 ##            confined and sheared as it is, checked first: docs/dem.md)   (default settle+compress)
+##   PREPARATION  handover (the load hand-over to 200 kPa, compressed.h5) | dense (the hand-over, then
+##            frictionless to φ_bulk ≥ 0.636, fabric erased; compressed-dense.h5 and triax_..._dense.h5
+##            beside the hand-over's: docs/dem.md)                      (default handover)
 ##   ROTATIONS  free | blocked (every sphere's rotations blocked: a verification aid, not physics;
 ##            docs/dem.md)                                              (default free)
 ##   PERIODIC refuse | walls: a PREP=none packing's periodic axes          (default refuse)
@@ -45,12 +48,19 @@ I       ?= $(if $(CRYSTAL_PACKING),1e-5,1e-3)
 MAX_STRAIN    ?= $(if $(CRYSTAL_PACKING),0.02)
 RECORD_STRAIN ?= $(if $(CRYSTAL_PACKING),2.5e-4)
 PREP      ?= settle+compress
+PREPARATION ?= handover
 ROTATIONS ?= free
 PERIODIC  ?= refuse
 BOUNDARY  ?= walls
 # $(call choice,NAME,allowed values): stop, naming NAME and its allowed values, unless $(NAME) is one
 choice = $(if $(filter 1,$(words $(filter $($(1)),$(2)))),,$(error $(1)=$($(1)) is unknown; allowed: $(2)))
 $(call choice,PREP,settle+compress none)
+$(call choice,PREPARATION,handover dense)
+ifneq ($(PREPARATION),handover)
+ifneq ($(PREP)/$(BOUNDARY),settle+compress/walls)
+$(error PREPARATION=$(PREPARATION) needs PREP=settle+compress and BOUNDARY=walls (got PREP=$(PREP), BOUNDARY=$(BOUNDARY)); allowed with them: PREPARATION=handover)
+endif
+endif
 $(call choice,ROTATIONS,free blocked)
 $(call choice,PERIODIC,refuse walls)
 $(call choice,BOUNDARY,walls periodic)
@@ -72,7 +82,7 @@ $(if $(shell mkdir -p $(dir $(PACKING)) && PYTHONPATH=$(CURDIR) /usr/bin/python3
 endif
 LAYOUT := $(shell /usr/bin/python3 -m yade_scripts.layout make-vars --packing "$(PACKING)" --N "$(N)" \
   --seed "$(SEED)" --model "$(MODEL)" --P-kPa "$(P)" --I "$(I)" --root "$(RUNS)" --boundary "$(BOUNDARY)" --prep "$(PREP)" \
-  --rotations "$(ROTATIONS)" 2>/dev/null)
+  --rotations "$(ROTATIONS)" --preparation "$(PREPARATION)" 2>/dev/null)
 $(foreach v,$(LAYOUT),$(eval $(firstword $(subst =, ,$(v))) := $(patsubst $(firstword $(subst =, ,$(v)))=%,%,$(v))))
 
 SETUP := .stamps/setup
@@ -193,7 +203,7 @@ endif
 DEM_CORE    := yade_scripts/stage.py yade_scripts/observe.py yade_scripts/params.py postprocess/partition.py
 .PHONY: compress compress-dense triaxial triaxial-bench threads-bench prep-bench
 
-compress: check-params $(MODEL_DIR)/compressed.h5 ## the load hand-over of the settled packing to 200 kPa (φ_box, φ_bulk, ε, Z, p recorded)
+compress: check-params $(COMPRESSED) ## the PREPARATION of the settled packing: hand-over to 200 kPa, or dense (φ_box, φ_bulk, ε, Z, p recorded)
 compress-dense: check-params $(MODEL_DIR)/compressed-dense.h5 ## the dense preparation: hand-over, then frictionless to φ_bulk >= 0.636
 
 ifeq ($(BOUNDARY),periodic)
@@ -227,7 +237,7 @@ $(TRIAX).h5: $(PACKING_FILE) yade_scripts/triaxial.py yade_scripts/packing_check
 	$(LOCKED) $(PY) -m yade_scripts.triaxial --packing $< --prep none --periodic $(PERIODIC) --rotations $(ROTATIONS) \
 	  --model $(MODEL) --P-kPa $(P) --I $(I) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
 else
-$(TRIAX).h5: $(MODEL_DIR)/compressed.h5 yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)
+$(TRIAX).h5: $(COMPRESSED) yade_scripts/triaxial.py $(DEM_CORE) | $(SETUP)
 	$(LOCKED) $(PY) -m yade_scripts.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
 	  --rotations $(ROTATIONS) --boundary $(BOUNDARY) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
 endif
@@ -247,7 +257,7 @@ check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I before any st
 
 triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point and the peak
 	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5
-	@$(if $(filter none,$(PREP))$(filter periodic,$(BOUNDARY)),,$(PY) -m yade_scripts.compress --report $(MODEL_DIR)/compressed.h5)
+	@$(if $(filter none,$(PREP))$(filter periodic,$(BOUNDARY)),,$(PY) -m yade_scripts.compress --report $(COMPRESSED))
 
 triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)
 	$(PY) benchmarks/bench_triaxial.py

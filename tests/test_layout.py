@@ -82,6 +82,57 @@ def test_makefile_defaults_are_the_layouts():
     assert float(got["P"]) * 1e3 == d["P"] and float(got["I"].rstrip(")").split(",")[-1]) == d["I"]
     assert got["PACKING"] == d["packing"] and int(got["N"]) == d["N"] and int(got["SEED"]) == d["seed"]
     assert got["MODEL"] == d["model"]
-    for var, key in (("BOUNDARY", "boundary"), ("PREP", "prep")):
-        if var in got:
-            assert got[var] == d[key]
+    for var, key in (("BOUNDARY", "boundary"), ("PREP", "prep"), ("PREPARATION", "preparation")):
+        assert got[var] == d[key]
+
+
+def test_preparations_never_share_a_product():
+    """The dense preparation's compressed state and triaxial products have their own names; the
+    settled heap both start from is one."""
+    hand, dense = layout.Run("aniso", 2000, 1), layout.Run("aniso", 2000, 1, preparation="dense")
+    assert hand.settled() == dense.settled()
+    assert hand.compressed().endswith(os.sep + "compressed.h5")
+    assert dense.compressed().endswith(os.sep + "compressed-dense.h5")
+    assert hand.triaxial(800e3, 1e-3).endswith("triax_P800_I1e-3.h5")
+    assert dense.triaxial(800e3, 1e-3).endswith("triax_P800_I1e-3_dense.h5")
+    blocked = layout.Run("aniso", 2000, 1, preparation="dense", rotations="blocked")
+    assert blocked.triaxial(800e3, 1e-3).endswith("triax_P800_I1e-3_dense_rotations-blocked.h5")
+    # a strain-rate compaction end keeps its own name whatever the preparation
+    assert dense.compressed("servo").endswith("compressed-servo.h5")
+    for bad, why in ((dict(preparation="loose"), r"PREPARATION='loose' is unknown; allowed: handover, dense"),
+                     (dict(preparation="dense", boundary="periodic"), r"PREPARATION=dense needs PREP=settle\+compress"),
+                     (dict(preparation="dense", prep="none"), r"PREPARATION=dense needs PREP=settle\+compress")):
+        with pytest.raises(ValueError, match=why):
+            layout.Run("aniso", 2000, 1, **bad)
+
+
+def _make_n(*variables, root):
+    args = ["make", "-n", "--no-print-directory", "triaxial", f"RUNS={root}", "N=200"] + list(variables)
+    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+def test_make_triaxial_preparation_dense_chain(tmp_path):
+    """``make -n triaxial PREPARATION=dense``: settle, the dense compression, the triaxial test of
+    the dense state, each into its own product; the default chain names no dense product."""
+    r = _make_n("PREPARATION=dense", root=tmp_path)
+    assert r.returncode == 0, r.stderr
+    run = layout.Run("aniso", 200, 1, root=str(tmp_path), preparation="dense")
+    lines = r.stdout.splitlines()
+    settle = next(i for i, ln in enumerate(lines) if "yade_scripts.settle" in ln and run.settled() in ln)
+    comp = next(i for i, ln in enumerate(lines) if "yade_scripts.compress --settled " + run.settled() in ln)
+    assert "--preparation dense" in lines[comp] and f"--out {run.compressed()}" in lines[comp]
+    tri = next(i for i, ln in enumerate(lines) if "yade_scripts.triaxial --compressed " + run.compressed() in ln)
+    assert settle < comp < tri and run.triaxial(800e3, 1e-3) in r.stdout
+    assert f"--report {run.compressed()}" in r.stdout
+    default = _make_n(root=tmp_path)
+    assert default.returncode == 0 and "dense" not in default.stdout
+
+
+@pytest.mark.parametrize("variables, why", [
+    (("PREPARATION=loose",), "PREPARATION=loose is unknown; allowed: handover dense"),
+    (("PREPARATION=dense", "BOUNDARY=periodic"), "PREPARATION=dense needs PREP=settle+compress and BOUNDARY=walls"),
+    (("PREPARATION=dense", "PREP=none", "PACKING=x.h5"), "PREPARATION=dense needs PREP=settle+compress")])
+def test_make_refuses_a_bad_preparation_before_any_work(tmp_path, variables, why):
+    r = _make_n(*variables, root=tmp_path)
+    assert r.returncode != 0 and why in r.stderr, r.stderr
+    assert "yade_scripts" not in r.stdout and not os.listdir(tmp_path)

@@ -5,12 +5,14 @@ A table line is one triaxial run. Its products form a chain (paths from
 
     packing  →  settled  →  compressed  →  triaxial (one per line)
 
-and lines that share (packing, N, seed, model, boundary, prep) share the first three
-nodes, which are built once. :func:`load` derives the graph from a table and checks all of
-it before any work: the table exists and parses, ``LINES`` names parameter lines, every
-line's parameters are in range (:mod:`yade_scripts.params`), no two lines make the same
-product, and lines that share a prepared state agree on every parameter of it (a user's
-packing file ignores ``N`` and ``seed``; two lines giving it different ones, or different
+and lines that share (packing, N, seed, model, boundary, prep) share the first two
+nodes, which are built once; lines that also share the preparation (``preparation``:
+handover | dense) share the compressed state too. :func:`load` derives the graph from a
+table and checks all of it before any work: the table exists and parses, ``LINES`` names
+parameter lines, every line's parameters (those of lines outside ``LINES`` too) are in
+range (:mod:`yade_scripts.params`), no two lines make the same product, and lines that
+share a prepared state agree on every parameter of it (a user's packing file ignores
+``N`` and ``seed``; two lines giving it different ones, or different
 ``!`` environment columns, disagree).
 
 Both runners use this module: the local parallel one (:mod:`yade_scripts.runner`,
@@ -48,7 +50,7 @@ from . import table as T
 
 #: prepared-state columns of a table (with the Makefile variable each one sets)
 STATE_COLUMNS = {"packing": "PACKING", "N": "N", "seed": "SEED", "model": "MODEL",
-                 "boundary": "BOUNDARY", "prep": "PREP"}
+                 "boundary": "BOUNDARY", "prep": "PREP", "preparation": "PREPARATION"}
 #: defaults of ``*`` cells and missing columns (P in Pa)
 DEFAULTS = layout.DEFAULTS
 KINDS = ("packing", "settled", "compressed", "triaxial")
@@ -161,7 +163,9 @@ def _evaluate(row, where):
         vals = T.evaluate(row, defaults=DEFAULTS, unknown_ok=True)
         PRM.validate_choice("boundary", vals["boundary"], layout.BOUNDARIES)
         PRM.validate_choice("prep", vals["prep"], layout.PREPS)
-    except (T.TableError, PRM.ParameterError, KeyError, NameError) as e:
+        layout.check_preparation(PRM.validate_choice("preparation", vals["preparation"], layout.PREPARATIONS),
+                                 vals["prep"], vals["boundary"])
+    except (T.TableError, PRM.ParameterError, KeyError, NameError, ValueError) as e:
         raise CampaignError(f"{where}: {e}") from None
     vals["N"], vals["seed"] = int(vals["N"]), int(vals["seed"])
     return vals
@@ -174,6 +178,8 @@ def state_make_vars(run):
         mv["BOUNDARY"] = run.boundary
     if run.prep != DEFAULTS["prep"]:
         mv["PREP"] = run.prep
+    if run.preparation != DEFAULTS["preparation"]:
+        mv["PREPARATION"] = run.preparation
     if run.root != layout.DEFAULT_ROOT:
         mv["RUNS"] = run.root
     return mv
@@ -193,8 +199,8 @@ def load(table, lines=None, root=None):
     ----------
     table : str
         yade-batch table (``TABLE``): columns ``P`` [Pa], ``I``, ``packing``, ``N``,
-        ``seed``, ``model``, ``boundary``, ``prep``; ``*`` cells and missing columns take
-        the Makefile's defaults.
+        ``seed``, ``model``, ``boundary``, ``prep``, ``preparation``; ``*`` cells and missing
+        columns take the Makefile's defaults.
     lines : str, optional
         ``LINES`` (default: every parameter line).
     root : str, optional
@@ -212,7 +218,7 @@ def load(table, lines=None, root=None):
     try:
         reader = T.TableParamReader(table)
         use = T.select_lines(lines, reader)
-        B.check_rows(reader, use)
+        B.check_rows(reader, reader.lines)  # every row, not only LINES: a table is one study
     except (OSError, T.TableError) as e:
         raise CampaignError(f"TABLE={table}: {e}") from None
     rows = reader.paramDict()

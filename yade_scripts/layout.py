@@ -8,8 +8,13 @@ A run is identified by what went into it, and its folder says so::
         <model>[-<prep>]/settled.h5                           settle
         <model>[-<prep>]/compressed[-<end>].h5                compress (end: the model's default
                                                               compaction end is unnamed)
-        <model>[-<prep>]/triax_P<kPa>_I<I>.h5 (.json, .png)   triaxial
-        <model>[-<prep>]/triax_P<kPa>_I<I>_rotations-blocked.h5   the same with the rotations blocked
+        <model>[-<prep>]/compressed-dense.h5                  the dense preparation (PREPARATION=dense)
+        <model>[-<prep>]/triax_P<kPa>_I<I>.h5 (.json, .png)   triaxial of the hand-over state
+        <model>[-<prep>]/triax_P<kPa>_I<I>_dense.h5           triaxial of the dense state
+        <model>[-<prep>]/triax_P<kPa>_I<I>[_dense]_rotations-blocked.h5   the same with the rotations blocked
+
+The settled heap is shared by both preparations (the dense one starts from the same
+hand-over); every product after it carries the preparation's name unless it is the default.
 
 Parameter values are written in one canonical form (:func:`fmt_kPa`, :func:`fmt_I`), so
 ``P=800`` and ``P=800.0``, ``I=0.001`` and ``I=1e-3`` name the same product. A user's
@@ -33,6 +38,9 @@ from postprocess import units
 BOUNDARIES = ("walls", "periodic")
 #: preparations of the tested state (``PREP=``); the first is the default (settle, then compress)
 PREPS = ("settle+compress", "none")
+#: named preparations of the compressed state (``PREPARATION=``, table column ``preparation``); the
+#: first is the default: the load hand-over, or the hand-over then frictionless densification
+PREPARATIONS = ("handover", "dense")
 #: the spheres' rotations (``ROTATIONS=``); blocked is a verification aid (docs/dem.md), in its own folder
 ROTATIONS = ("free", "blocked")
 #: named packings and their generator modules
@@ -42,7 +50,7 @@ DEFAULT_ROOT = "runs"
 #: a run's parameters when a table cell says ``*`` or a make variable is not given (SI: P in
 #: Pa); the Makefile's ``VAR ?= value`` lines say the same (``tests/test_layout.py`` checks)
 DEFAULTS = {"P": 800e3, "I": 1e-3, "packing": "aniso", "N": 2000, "seed": 1, "model": "hertz",
-            "boundary": BOUNDARIES[0], "prep": PREPS[0]}
+            "boundary": BOUNDARIES[0], "prep": PREPS[0], "preparation": PREPARATIONS[0]}
 
 
 def fmt_kPa(P):
@@ -85,6 +93,14 @@ class Run:
         Output root (``RUNS=``).
     rotations : str
         One of :data:`ROTATIONS`.
+    preparation : str
+        One of :data:`PREPARATIONS` (``dense`` needs ``prep = settle+compress`` and walls).
+
+    Raises
+    ------
+    ValueError
+        A preparation that is not one of :data:`PREPARATIONS`, or ``dense`` with a state that
+        is not settled and compressed between walls, naming ``PREPARATION``.
     """
 
     packing: str = "aniso"
@@ -95,6 +111,10 @@ class Run:
     prep: str = PREPS[0]
     root: str = DEFAULT_ROOT
     rotations: str = ROTATIONS[0]
+    preparation: str = PREPARATIONS[0]
+
+    def __post_init__(self):
+        check_preparation(self.preparation, self.prep, self.boundary)
 
     @property
     def user(self):
@@ -124,27 +144,53 @@ class Run:
         return os.path.join(self.model_dir(), "settled.h5")
 
     def compressed(self, end=None):
-        """The compressed product; ``end`` names a compaction end other than the model's default."""
+        """The compressed product of the run's preparation; ``end`` instead names a strain-rate
+        compaction end other than the model's default (``compressed-<end>.h5``)."""
         from yade_scripts import models
+        if end is None and self.preparation != PREPARATIONS[0]:
+            return os.path.join(self.model_dir(), f"compressed-{self.preparation}.h5")
         default = models.get(self.model).compaction_end
         suffix = "" if end in (None, default) else f"-{end}"
         return os.path.join(self.model_dir(), f"compressed{suffix}.h5")
 
     def triaxial(self, P, I):
         """The triaxial product at mean pressure ``P`` [Pa] and inertial number ``I`` (the
-        prepared state is shared: rotations matter from the confinement on)."""
-        tail = "" if self.rotations == ROTATIONS[0] else f"_rotations-{self.rotations}"
+        prepared state is shared: rotations matter from the confinement on); a preparation other
+        than the default is named in the file name, so the two never share a product."""
+        tail = "" if self.preparation == PREPARATIONS[0] else f"_{self.preparation}"
+        tail += "" if self.rotations == ROTATIONS[0] else f"_rotations-{self.rotations}"
         return os.path.join(self.model_dir(), f"triax_P{fmt_kPa(P)}_I{fmt_I(I)}{tail}.h5")
 
     @classmethod
     def from_row(cls, row, root=DEFAULT_ROOT):
-        """The run of an evaluated table row (columns packing, N, seed, model[, boundary, prep])."""
-        keys = ("packing", "N", "seed", "model", "boundary", "prep")
+        """The run of an evaluated table row (columns packing, N, seed, model[, boundary, prep,
+        preparation])."""
+        keys = ("packing", "N", "seed", "model", "boundary", "prep", "preparation")
         kw = {k: row[k] for k in keys if k in row and row[k] is not None}
         for k in ("N", "seed"):
             if k in kw:
                 kw[k] = int(kw[k])
         return cls(root=root, **kw)
+
+
+def check_preparation(preparation, prep=PREPS[0], boundary=BOUNDARIES[0]):
+    """``preparation`` if it is one of :data:`PREPARATIONS` and fits ``prep`` and ``boundary``.
+
+    The dense preparation densifies a settled heap between walls: a packing tested as it is
+    (``PREP=none``) has no preparation, and the periodic cell compacts its sample its own way.
+
+    Raises
+    ------
+    yade_scripts.errors.ParameterError
+        (a ValueError) naming ``PREPARATION`` and its allowed values.
+    """
+    from yade_scripts.errors import ParameterError
+    if preparation not in PREPARATIONS:
+        raise ParameterError(f"PREPARATION={preparation!r} is unknown; allowed: {', '.join(PREPARATIONS)}")
+    if preparation != PREPARATIONS[0] and (prep != PREPS[0] or boundary != BOUNDARIES[0]):
+        raise ParameterError(f"PREPARATION={preparation} needs PREP={PREPS[0]} and BOUNDARY={BOUNDARIES[0]} "
+                         f"(got PREP={prep}, BOUNDARY={boundary}); allowed with them: PREPARATION={PREPARATIONS[0]}")
+    return preparation
 
 
 def make_vars(run, P, I):
@@ -179,12 +225,14 @@ def main(argv=None):
     ap.add_argument("--boundary", default=BOUNDARIES[0])
     ap.add_argument("--prep", default=PREPS[0])
     ap.add_argument("--rotations", default=ROTATIONS[0])
+    ap.add_argument("--preparation", default=PREPARATIONS[0])
     ap.add_argument("--P-kPa", default="800")
     ap.add_argument("--I", default="1e-3")
     ap.add_argument("--root", default=os.environ.get("RUNS") or DEFAULT_ROOT)
     a = ap.parse_args(argv)
     try:
-        run = Run(a.packing, _integer(a.N), _integer(a.seed), a.model, a.boundary, a.prep, a.root, a.rotations)
+        run = Run(a.packing, _integer(a.N), _integer(a.seed), a.model, a.boundary, a.prep, a.root, a.rotations,
+                  a.preparation)
         P, I = units.from_kPa(float(a.P_kPa)), float(a.I)
         if a.what == "make-vars":
             print(" ".join(f"{k}={v}" for k, v in make_vars(run, P, I).items()))

@@ -4,6 +4,7 @@ Usage::
 
     python -m yade_scripts.runner TABLE [--jobs 2] [--lines 3,5-7] [--dry-run]
     make batch TABLE=yade_scripts/tables/fig8.table JOBS=2
+    python -m yade_scripts.batch TABLE          # the same with JOBS=1
 
 The table's dependency graph (:mod:`yade_scripts.campaign`) is walked in order: a node
 (packing, settled, compressed state, or a line's triaxial run) starts as soon as every node
@@ -28,10 +29,17 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 from . import campaign as C
-from .batch import make_dry_run
 
 #: largest JOBS accepted (a typo like JOBS=200 on a laptop is refused, not obeyed)
 MAX_JOBS = 64
+
+
+def make_dry_run(makeflags=None):
+    """True under ``make -n``: the recipe runs (it calls $(MAKE)) but must only print."""
+    flags = os.environ.get("MAKEFLAGS", "") if makeflags is None else makeflags
+    first = flags.split()[0] if flags.split() else ""
+    # GNU make puts the single-letter flags first ("n", "-n", "ns -j2 ..."), without '='
+    return "=" not in first and not first.startswith("--") and "n" in first.lstrip("-")
 
 
 def validate_jobs(jobs):
@@ -139,6 +147,7 @@ def main(argv=None):
         camp = C.load(a.table, a.lines)
     except C.CampaignError as e:
         print(f"runner: {e}", file=sys.stderr)
+        print("runner: nothing was run", file=sys.stderr)
         return 2
     if a.dry_run or make_dry_run():
         for n in camp.nodes.values():

@@ -782,13 +782,15 @@ def _run_batch_line(row, a):
     P, I, model = float(row["P"]), float(row["I"]), str(row["model"])
     packing, N, seed = str(row["packing"]), int(row["N"]), int(row["seed"])
     boundary = str(row.get("boundary") or layout.BOUNDARIES[0])
+    preparation = str(row.get("preparation") or layout.PREPARATIONS[0])
     PRM.validate_triaxial(P, I, model, packing=packing, N=N, seed=seed)
     PRM.validate_choice("BOUNDARY", boundary, layout.BOUNDARIES)
-    run = layout.Run(packing, N, seed, model, boundary=boundary, root=os.environ.get("RUNS") or layout.DEFAULT_ROOT)
+    run = layout.Run(packing, N, seed, model, boundary=boundary, preparation=layout.check_preparation(
+        preparation, boundary=boundary), root=os.environ.get("RUNS") or layout.DEFAULT_ROOT)
     comp = run.compressed()
     if not os.path.exists(comp):
         subprocess.run(["make", f"PACKING={packing}", f"N={N}", f"SEED={seed}", f"MODEL={model}",
-                        f"BOUNDARY={boundary}", comp], check=True)
+                        f"BOUNDARY={boundary}", f"PREPARATION={preparation}", comp], check=True)
     run_triaxial(comp, run.triaxial(P, I), P, inertial_number=I, model=model, progress_seconds=a.progress_seconds,
                  boundary=boundary, extra_parameters={"packing": packing, "seed": seed})
     return 0

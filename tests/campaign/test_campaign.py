@@ -99,6 +99,53 @@ def test_bad_lines_of_a_table(in_tmp, tmp_path):
         C.load(t)
 
 
+def test_preparations_are_apart_in_the_graph(in_tmp, tmp_path):
+    """A ``preparation`` column: the dense and the hand-over lines share the settled heap, never
+    a compressed state or a triaxial product; the dense build is asked for by name."""
+    t = _table(tmp_path, """\
+        P      packing  N    seed  model    I     preparation
+        800e3  'aniso'  200  1     'hertz'  1e-2  'handover'
+        800e3  'aniso'  200  1     'hertz'  1e-2  'dense'
+        400e3  'aniso'  200  1     'hertz'  1e-2  *
+        """)
+    camp = C.load(t)
+    hand, dense, other = (camp.lines[k] for k in (2, 3, 4))
+    assert dense.state is not hand.state and other.state is hand.state   # '*' is the default, handover
+    assert dense.node.product != hand.node.product
+    assert dense.state.deps[0] is hand.state.deps[0]                    # one settled heap
+    run = layout.Run("aniso", 200, 1, "hertz", preparation="dense")
+    assert dense.state.product == run.compressed() and dense.state.product.endswith("compressed-dense.h5")
+    assert dense.node.product == run.triaxial(800e3, 1e-2)
+    assert "PREPARATION=dense" in dense.state.make_args and "PREPARATION=dense" in dense.node.make_args
+    assert not any(a.startswith("PREPARATION=") for a in hand.node.make_args)
+    bad = _table(tmp_path, "P  packing  preparation\n800e3  'aniso'  'loose'\n", "bad.table")
+    with pytest.raises(C.CampaignError, match=r"bad.table:2: column preparation: preparation='loose' is unknown; "
+                                              r"allowed: handover, dense"):
+        C.load(bad)
+    per = _table(tmp_path, "P  packing  preparation  boundary\n800e3  'aniso'  'dense'  'periodic'\n", "per.table")
+    with pytest.raises(C.CampaignError, match=r"per.table:2: PREPARATION=dense needs PREP=settle\+compress and "
+                                              r"BOUNDARY=walls"):
+        C.load(per)
+    assert not os.path.exists("runs")
+
+
+def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
+    """``python -m yade_scripts.batch TABLE`` builds the runner's graph with JOBS=1: each state once,
+    no two builds at a time, finished products skipped on a second call."""
+    from yade_scripts import batch as B
+    os.environ["FAKE_SECONDS"] = "0.2"
+    assert B.main([TINY, "--make", fake_make]) == 0
+    calls = _calls(in_tmp)
+    camp = C.load(TINY)
+    assert sorted(c["target"] for c in calls) == sorted(camp.nodes)        # every node once
+    spans = sorted((c["start"], c["end"]) for c in calls)
+    assert all(b[0] >= a[1] - 0.05 for a, b in zip(spans, spans[1:]))      # one at a time
+    out = capsys.readouterr().out
+    assert "JOBS=1" in out and "3 done" in out
+    assert B.main([TINY, "--make", fake_make]) == 0
+    assert len(_calls(in_tmp)) == len(calls)                                # nothing rebuilt
+
+
 def _packing(path):
     from postprocess.h5md import RunWriter
     w = RunWriter(str(path), kind="packing", parameters={"N": 4, "seed": 1})
@@ -152,7 +199,8 @@ args = [a for a in sys.argv[1:] if a != "--no-print-directory"]
 while args and args[0] == "-o":
     args = args[2:]
 target, kv = args[0], dict(a.split("=", 1) for a in args[1:])
-run = layout.Run(kv["PACKING"], int(kv["N"]), int(kv["SEED"]), kv["MODEL"], root=kv.get("RUNS", "runs"))
+run = layout.Run(kv["PACKING"], int(kv["N"]), int(kv["SEED"]), kv["MODEL"], root=kv.get("RUNS", "runs"),
+                 preparation=kv.get("PREPARATION", "handover"))
 path = {{"settle": run.settled, "compress": run.compressed}}.get(target, lambda: target)()
 if target == "triaxial":
     path = run.triaxial(from_kPa(float(kv["P"])), float(kv["I"]))

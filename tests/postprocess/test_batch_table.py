@@ -1,5 +1,4 @@
-"""yade_scripts.table (YADE table semantics) and yade_scripts.batch (make triaxial per line)."""
-import json
+"""yade_scripts.table (YADE table semantics) and yade_scripts.batch (the table checks, the JOBS=1 front)."""
 import os
 import stat
 import sys
@@ -93,63 +92,12 @@ def test_project_tables():
     assert len(smoke.lines) == 2
 
 
-def test_make_variables():
-    mv = B.make_variables({"P": "800e3", "packing": "'iso'", "N": "2000", "seed": "1",
-                           "model": "'linear'", "I": "1e-3", "description": "x"})
-    assert mv == {"P": "800", "PACKING": "iso", "N": "2000", "SEED": "1", "MODEL": "linear", "I": "1e-3"}
-    assert B.make_variables({"P": "*", "packing": "'aniso'"}) == {"PACKING": "aniso"}
-    assert B.make_variables({"P": "3000e3"})["P"] == "3000"
-    with pytest.raises(T.TableError):
-        B.make_variables({"P": "1", "bogus": "2"})
-
-
 FAKE_MAKE = """\
 #!{python}
-# stands in for `make triaxial`: writes the product the Makefile would, at its README name
+# stands in for make: logs its call (the tests here refuse tables before any call)
 import sys
-sys.path.insert(0, {root!r})
-from postprocess.units import from_kPa
-from tests.postprocess.fixtures import write_triaxial
-from yade_scripts import batch
-v = dict(a.split("=", 1) for a in sys.argv[2:])
-d = batch.make_defaults()
-path = batch.expected_product(v, d)
 open("make.log", "a").write(" ".join(sys.argv[1:]) + "\\n")
-vv = {{**d, **v}}
-write_triaxial(path, P=from_kPa(float(vv["P"])), packing=vv["PACKING"], N=int(vv["N"]),
-               seed=int(vv["SEED"]), model=vv["MODEL"], inertial_number=float(vv["I"]), n=120)
 """
-
-
-def test_batch_runs_each_line_once_and_collects_products(tmp_path, monkeypatch):
-    fake = tmp_path / "fake-make"
-    fake.write_text(FAKE_MAKE.format(python=sys.executable, root=ROOT,
-                                     makefile=os.path.join(ROOT, "Makefile")))
-    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
-    table = _write(tmp_path, textwrap.dedent("""\
-        # two lines
-        P      packing  N    seed  model     I
-        100e3  'aniso'  200  1     'linear'  1e-2
-        5000e3 'iso'    200  2     'linear'  1e-2
-        """))
-    monkeypatch.chdir(tmp_path)
-    rc = B.main([table, "--make", str(fake)])
-    assert rc == 0
-    man = json.loads((tmp_path / "runs" / "batch" / "t.json").read_text())
-    assert [man["lines"][k]["status"] for k in ("3", "4")] == ["done", "done"]
-    assert man["lines"]["3"]["product"] == "runs/aniso-N200-s1/linear/triax_P100_I1e-2.h5"
-    assert os.path.exists(man["lines"]["4"]["product"])
-    assert (tmp_path / "make.log").read_text().splitlines() == [
-        "triaxial P=100 N=200 PACKING=aniso SEED=1 MODEL=linear I=1e-2",
-        "triaxial P=5000 N=200 PACKING=iso SEED=2 MODEL=linear I=1e-2"]
-    # second pass: everything finished, make is not called again
-    res = B.run_table(table, make=str(fake), log=lambda m: None)
-    assert [r["status"] for r in res.values()] == ["skipped", "skipped"]
-    assert len((tmp_path / "make.log").read_text().splitlines()) == 2
-    # a renamed product is still recognised by its parameters
-    os.rename("runs/aniso-N200-s1/linear/triax_P100_I1e-2.h5", "runs/aniso-N200-s1/linear/triax_P100.h5")
-    res = B.run_table(table, lines="3", make=str(fake), log=lambda m: None)
-    assert res[3]["status"] == "skipped" and res[3]["product"].endswith("triax_P100.h5")
 
 
 @pytest.mark.yade
@@ -180,11 +128,12 @@ def test_same_values_as_yade_read_params_from_table(tmp_path):
 
 
 def test_make_dry_run_flags():
-    assert B.make_dry_run("n -- TABLE=x")
-    assert B.make_dry_run(" -n")
-    assert not B.make_dry_run("")
-    assert not B.make_dry_run(" -- TABLE=yade_scripts/tables/fig8.table")
-    assert not B.make_dry_run("s -j2")
+    from yade_scripts.runner import make_dry_run
+    assert make_dry_run("n -- TABLE=x")
+    assert make_dry_run(" -n")
+    assert not make_dry_run("")
+    assert not make_dry_run(" -- TABLE=yade_scripts/tables/fig8.table")
+    assert not make_dry_run("s -j2")
 
 
 # --- cells are parsed, never evaluated ---------------------------------------------------
@@ -262,7 +211,7 @@ P      packing  N    seed  model     I
 
 def _fake_make(tmp_path):
     fake = tmp_path / "fake-make"
-    fake.write_text(FAKE_MAKE.format(python=sys.executable, root=ROOT, makefile=os.path.join(ROOT, "Makefile")))
+    fake.write_text(FAKE_MAKE.format(python=sys.executable))
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
     return str(fake)
 
@@ -324,9 +273,20 @@ def test_job_row_checks_the_whole_table_and_the_line(tmp_path):
         B.job_row(bad, 3, defaults)  # line 3 is fine, line 4 of the same table is not
 
 
-def test_make_variables_are_canonical():
-    mv = B.make_variables({"P": "8e5", "N": "2e3", "seed": "1", "I": "0.001", "packing": "aniso", "model": "hertz"})
-    assert mv == {"P": "800", "N": "2000", "SEED": "1", "I": "1e-3", "PACKING": "aniso", "MODEL": "hertz"}
+def test_choice_columns_are_checked_with_the_others(tmp_path):
+    """boundary, prep and preparation columns (the Makefile's BOUNDARY, PREP, PREPARATION): a
+    bad word is refused with its line, column and allowed values, beside the other bad cells."""
+    ok = _write(tmp_path, "P  packing  preparation  boundary\n800e3  'aniso'  'dense'  'walls'\n"
+                          "800e3  'aniso'  'handover'  *\n", "ok.table")
+    B.check_rows(T.TableParamReader(ok), [2, 3])
+    bad = _write(tmp_path, "P  packing  preparation  prep\n800e3  'aniso'  'loose'  'settle+compress'\n"
+                           "-1  'iso'  'dense'  'never'\n", "bad.table")
+    with pytest.raises(T.TableError) as e:
+        B.check_rows(T.TableParamReader(bad), [2, 3])
+    msg = str(e.value)
+    assert "bad.table:2: column preparation: preparation='loose' is unknown; allowed: handover, dense" in msg
+    assert "bad.table:3: column prep: prep='never' is unknown; allowed: settle+compress, none" in msg
+    assert "bad.table:3: column P:" in msg and "bad.table:3: column preparation" not in msg
 
 
 YADE_BATCH_LOG = """Running script yade_scripts/triaxial.py
