@@ -394,11 +394,21 @@ def _window_mean(y, i, half):
 
 
 def _local_slope(x, y, lo, hi):
-    """Least-squares slope of y(x) over records lo … hi − 1 (0 if fewer than 3)."""
+    """Least-squares slope of y(x) over records lo … hi − 1 and its standard error.
+
+    The error is g-corrected with the residuals' statistical inefficiency. (0, 0) if fewer
+    than 3 records; error 0 with 3.
+    """
     xs, ys = x[lo:hi], y[lo:hi]
     if xs.size < 3 or np.ptp(xs) == 0:
-        return 0.0
-    return float(np.polyfit(xs, ys, 1)[0])
+        return 0.0, 0.0
+    xc = xs - xs.mean()
+    sxx = float(np.sum(xc * xc))
+    b = float(np.sum(xc * (ys - ys.mean())) / sxx)
+    if xs.size == 3:
+        return b, 0.0
+    r = ys - ys.mean() - b * xc
+    return b, float(np.sqrt(statistical_inefficiency(r) * np.sum(r * r) / (xs.size - 2) / sxx))
 
 
 def _pwlin_breakpoint(x, y, n_grid=200):
@@ -679,7 +689,8 @@ def detect_plateau(x, y, p=None, q=None, method=DEFAULT_METHOD, tol=0.02, k_sigm
         shape = np.r_[ys[:onset], np.full(n - onset, res.value)]
         if fit is not None:
             shape[extra["approach_start"]:] = fit[4]
-        _onset_interval(res, x, y, onset, n_boot, onset_of, shape)
+        level = fit[0] if fit is not None else res.value
+        onset = _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_len)
         _at_onset(res, x, p, q, half)
         _remap(res, idx_map)
         return res
@@ -754,53 +765,105 @@ def _settle_onset(y, w, tol, k_sigma, mser_max_fraction, min_len, extra):
     return min(int(np.nonzero(outside)[0][-1]) + 1 if outside.any() else 0, n - 1)
 
 
-def _onset_interval(res, x, y, onset, n_boot, onset_of, shape):
-    """Onset interval and error from surrogate records; value error with the onset's share.
+def _tail_means(y, starts):
+    """Means of ``y[d:]`` for every d in ``starts`` (cumulative sums from the end)."""
+    c = np.cumsum(y[::-1])[::-1]
+    return c[starts] / (y.size - starts)
+
+
+def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_len):
+    """Onset, interval and errors from surrogate records; the plateau value averaged over them.
 
     Surrogates: the record's noise-free ``shape`` (smoothed before the approach, the
     exponential approach of :func:`approach_fit` after it) plus AR(1) noise with the
-    plateau's variance and statistical inefficiency (φ = (g − 1)/(g + 1)). The method's
-    onset on each shows where it lands on records like this one: the interval runs from
-    the 16th to the 84th percentile of those onsets, widened to include the detected one;
-    the onset error is half its width, never less than the record spacing/√12. The value's
-    error adds its sensitivity to the onset, half the change of the plateau mean between
-    the interval's ends, and is never below the rms error of the surrogates' plateau values
-    about their known level (the estimator's bias and scatter on this shape).
+    plateau's variance and statistical inefficiency φ = (g − 1)/(g + 1), g the larger of
+    the plateau's and that of the residuals about the shape from the start of the
+    approach (``extra["g_noise"]``). On each the
+    method finds an onset d_k; the shape's own 2 % settling index i_s (``tol`` of its rise,
+    about ``level``) is the truth they estimate. Then
+
+    * **onset** — the method's onset on the record minus the median offset
+      median(d_k − i_s): where the method lands early or late on records of this shape
+      (MSER truncates inside a slow approach under strong correlation, after it on short
+      records) it is moved by that bias, so that the onset estimates the settling strain.
+      Kept at least ``min_len`` records before the end; not moved on a noise-free record
+      (its onset is already the settling point).
+    * **interval and onset error** — the 16th–84th percentiles of the corrected d_k,
+      widened to include the onset; the error is the larger of half its width and the rms
+      offset of the corrected d_k from i_s (the spread *and* what is left of the bias),
+      never less than the record spacing/√12.
+    * **plateau value** — the mean of the record from each corrected d_k, averaged over k:
+      the plateau mean averaged over the onset's uncertainty, which removes most of the
+      selection effect of a single truncation point (a truncation that cuts a high
+      excursion of the noise leaves a low mean). Its error is the larger of the segment
+      mean's error combined with half the change of the mean across the interval and the
+      rms error of the same estimator on the surrogates about ``level`` (the estimator's
+      bias and scatter on a record of this shape).
+
+    Returns
+    -------
+    int
+        The onset index.
     """
     n = y.size
-    seg = y[onset:]
     spacing = float(np.median(np.diff(x)))
-    lo_i = hi_i = onset
-    sd = 0.0
-    var = float(np.var(seg))
+    var = float(np.var(y[onset:]))
+    ons = None
     if n_boot and var > 0:
         from scipy.signal import lfilter
 
-        phi = (res.g - 1.0) / (res.g + 1.0)
+        # the noise is a property of the whole record: g from the residuals about the shape
+        # from the start of the approach (more records than the plateau alone, whose g is
+        # biased low on short records) unless the plateau's is larger
+        st = int(res.extra.get("approach_start", 0))
+        g = max(res.g, statistical_inefficiency(y[st:] - shape[st:]))
+        res.extra["g_noise"] = float(g)
+        phi = (g - 1.0) / (g + 1.0)
         rng = np.random.default_rng(0)  # reproducible: the same record gives the same interval
         e = rng.standard_normal((n_boot, n)) * np.sqrt(var * (1.0 - phi * phi))
         e[:, 0] /= np.sqrt(1.0 - phi * phi)  # stationary start
         noise = lfilter([1.0], [1.0, -phi], e, axis=1)
-        ons, errs = [], []
-        for b in range(n_boot):
-            d = onset_of(shape + noise[b])
+        out = np.abs(shape - level) > tol * abs(level - shape[0])
+        i_s = min(int(np.nonzero(out)[0][-1]) + 1 if out.any() else 0, n - 1)
+        ons, ks = [], []
+        for k in range(n_boot):
+            d = onset_of(shape + noise[k])
             if d is not None:
                 ons.append(min(int(d), n - 1))
-                errs.append(float(np.mean(shape[ons[-1]:] + noise[b, ons[-1]:])) - shape[-1])
-        if len(ons) >= 3:
-            # the estimator's whole error on records like this one (bias of a truncation
-            # that leaves part of the approach in, and scatter), as a floor of the error bar
-            res.extra["surrogate_value_rms"] = float(np.sqrt(np.mean(np.square(errs))))
-            q16, q84 = np.percentile(ons, [16, 84])
-            lo_i, hi_i = min(onset, int(round(q16))), max(onset, int(round(q84)))
-            sd = 0.5 * float(x[hi_i] - x[lo_i])
-    res.onset_stderr = max(sd, spacing / np.sqrt(12.0))
+                ks.append(k)
+        ons = np.asarray(ons) if len(ons) >= 3 else None
+    if ons is None:
+        res.onset_stderr = spacing / np.sqrt(12.0)
+        res.onset_lo, res.onset_hi = float(x[onset] - 0.5 * spacing), float(x[onset] + 0.5 * spacing)
+        res.extra["onset_interval_index"] = (onset, onset)
+        return onset
+    shift = 0 if res.extra.get("mser_fallback") else int(round(np.median(ons - i_s)))
+    ons = np.clip(ons - shift, 0, n - 1)
+    new = int(np.clip(onset - shift, 0, max(0, n - min_len)))
+    res.extra.update(onset_detected=int(onset), onset_shift=int(-shift), shape_settling_index=int(i_s))
+    if new != onset:
+        onset = new
+        seg = y[onset:]
+        g = statistical_inefficiency(_detrended(x[onset:], seg)) if seg.size > 3 else 1.0
+        _, se_stat, g = mean_stderr(seg, g)
+        res.index, res.strain, res.stderr_stat = int(onset), float(x[onset]), se_stat
+        res.g, res.n_eff = float(g), float(seg.size / g)
+    res.value = float(np.mean(_tail_means(y, ons)))
+    errs = np.array([np.mean(_tail_means(shape + noise[k], ons)) for k in ks]) - level
+    dev = x[ons] - x[i_s]
+    q16, q84 = np.percentile(ons, [16, 84])
+    lo_i, hi_i = min(onset, int(round(q16))), max(onset, int(round(q84)))
+    res.extra.update(onset_interval_index=(lo_i, hi_i),
+                     surrogate_onset_rms=float(np.sqrt(np.mean(dev * dev))),
+                     surrogate_value_rms=float(np.sqrt(np.mean(errs * errs))))
+    res.onset_stderr = max(0.5 * float(x[hi_i] - x[lo_i]), res.extra["surrogate_onset_rms"],
+                           spacing / np.sqrt(12.0))
     res.onset_lo = float(min(x[lo_i], x[onset] - 0.5 * spacing))
     res.onset_hi = float(max(x[hi_i], x[onset] + 0.5 * spacing))
-    res.extra["onset_interval_index"] = (lo_i, hi_i)
-    v_lo, v_hi = float(np.mean(y[lo_i:])), float(np.mean(y[max(hi_i, onset):]))
-    res.stderr = max(float(np.hypot(res.stderr, 0.5 * (v_hi - v_lo))),
-                     res.extra.get("surrogate_value_rms", 0.0))
+    v_lo, v_hi = float(np.mean(y[lo_i:])), float(np.mean(y[hi_i:]))
+    res.stderr = max(float(np.hypot(res.stderr_stat, 0.5 * (v_hi - v_lo))),
+                     res.extra["surrogate_value_rms"])
+    return onset
 
 
 def _drift_reason(x, seg, onset, val, rise, drift_tol, drift_t, extra):
@@ -902,26 +965,33 @@ def _asymptote_reason(x, start, fit, val, se, rise, tol, z_max, extra, pin=2.0):
 
 
 def _at_onset(res, x, p, q, half):
-    """(p, q) window means at the onset, their errors with the onset's share, and q/p."""
+    """(p, q) window means at the onset, their errors with the onset's share, and q/p.
+
+    The onset's share of an error is |slope| × ``onset_stderr``, with the slope fitted over
+    the onset interval ± ``half`` and its own error added in quadrature (b² + SE_b² is the
+    expected square of the slope): on a short noisy record the fitted slope can be near
+    zero where the true one is not, and the onset's share would vanish.
+    """
     i = res.index
     lo_i, hi_i = res.extra.get("onset_interval_index", (i, i))
     for name, arr in (("p", p), ("q", q)):
         if arr is None:
             continue
         m, s = _window_mean(arr, i, half)
-        slope = _local_slope(x, arr, max(0, lo_i - half), min(arr.size, hi_i + half + 1))
+        slope, sse = _local_slope(x, arr, max(0, lo_i - half), min(arr.size, hi_i + half + 1))
         setattr(res, name, m)
         setattr(res, name + "_stderr_window", s)
-        setattr(res, name + "_stderr", float(np.hypot(s, slope * (res.onset_stderr or 0.0))))
+        setattr(res, name + "_stderr", float(np.hypot(s, np.hypot(slope, sse) * (res.onset_stderr or 0.0))))
     if p is not None and q is not None and res.p:
         ratio = q / p
         r_m = res.q / res.p
         r_se = abs(r_m) * float(np.hypot(res.q_stderr_window / res.q if res.q else 0.0,
                                          res.p_stderr_window / res.p))
-        slope = _local_slope(x, ratio, max(0, lo_i - half), min(ratio.size, hi_i + half + 1))
+        slope, sse = _local_slope(x, ratio, max(0, lo_i - half), min(ratio.size, hi_i + half + 1))
         res.extra["q_over_p_slope"] = slope
+        res.extra["q_over_p_slope_stderr"] = sse
         res.q_over_p = float(r_m)
-        res.q_over_p_stderr = float(np.hypot(r_se, slope * (res.onset_stderr or 0.0)))
+        res.q_over_p_stderr = float(np.hypot(r_se, np.hypot(slope, sse) * (res.onset_stderr or 0.0)))
 
 
 def _remap(res, idx_map):

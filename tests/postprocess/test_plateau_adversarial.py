@@ -147,7 +147,9 @@ def test_q_over_p_error_includes_the_onset_sensitivity():
         cover.append(abs(r.q_over_p - truth) < 2 * r.q_over_p_stderr)
         cover_old.append(abs(r.q_over_p - truth) < 2 * r.q_over_p * np.hypot(
             r.q_stderr_window / r.q, r.p_stderr_window / r.p))
-    assert np.mean(cover) >= 0.75  # 0.83 measured; the window errors alone: 0.53
+    # 0.925 measured (0.78 with the slope's own error and the onset's bias left out); the
+    # window errors alone: 0.38
+    assert np.mean(cover) >= 0.9
     assert np.mean(cover_old) < np.mean(cover) - 0.15
 
 
@@ -168,3 +170,95 @@ def test_live_stop_on_a_relaxing_record_does_not_stop_early():
             accepted += 1
             assert r.value - s.plateau < 3 * r.stderr, (seed, cut, r.value / s.plateau - 1)
     assert accepted > 100  # of 260: the plateau is found once the record holds it
+
+
+def dem_like(seed):
+    """A record sampled as the DEM records are: 101 records to ε_q = 0.1, q_T peaks 70 % above
+    its plateau at ε ≈ 0.002 and relaxes on 0.006, noise 5 % with φ = 0.5 (true onset 0.022)."""
+    return S.make("relax", seed=seed, n=101, x_c=0.001, overshoot=0.7, x_relax=0.006, phi=0.5, noise=0.05)
+
+
+def test_q_over_p_error_covers_the_truth_on_dem_like_records():
+    # q/p at the onset: its truth is the noise-free q/p at the 2 % settling strain. On DEM-like
+    # records the slope of q/p fitted over the onset interval can be near zero where the true
+    # one is 0.5, and MSER's onset lies 0.01 from the settling strain: the error bar covered
+    # the truth in 0.72-0.75 of the records before the slope's error and the onset's bias
+    # (rms offset of the surrogates' onsets from the shape's settling strain) were included
+    cover = []
+    for seed in range(40):
+        s = dem_like(seed)
+        r, reason = verdict(s)
+        assert r is not None, reason
+        cover.append(abs(r.q_over_p - s.q_over_p_true) < 2 * r.q_over_p_stderr)
+    assert np.mean(cover) >= 0.9  # 0.925 measured
+    assert r.extra["q_over_p_slope_stderr"] > 0
+
+
+def test_dem_like_plateau_value_within_3_percent():
+    # a truncation point that cuts a high excursion of the noise leaves a low mean: MSER's
+    # onset on one of 50 such records (0.042, true 0.022) gave -3.4 % (3.9 SE). Averaged over
+    # the onset's uncertainty (the surrogates' onsets) the mean stays within 3 %
+    errs, z = [], []
+    for seed in range(50):
+        s = dem_like(seed)
+        r, reason = verdict(s)
+        assert r is not None, reason
+        errs.append(abs(r.value / s.plateau - 1))
+        z.append(abs(r.value - s.plateau) / r.stderr)
+    assert max(errs) < 0.03  # 2.96 % measured; the noise mean over the whole plateau of the worst record is -2.6 %
+    assert np.median(errs) < 0.01
+    assert np.mean(np.less(z, 2)) >= 0.9
+
+
+def test_late_plateau_value_within_3_percent_and_its_error_covers_it():
+    # settling at 70-75 % of the record: MSER truncates 0.01 before the settling strain (inside
+    # the approach, which is within the noise at φ = 0.9), so the plateau mean lay 1-3.6 %
+    # low and its 2 SE covered the truth in 0.87 of the records. The onset moved by the
+    # surrogates' median offset from the shape's settling strain, and the surrogates' error
+    # measured about the fitted approach's level (not the shape's last record), fix both
+    errs, cover, onset = [], [], []
+    for seed in range(20):
+        s = S.adversarial("late", seed)
+        r, reason = verdict(s)
+        if r is None:
+            assert "short" in reason or "rising" in reason, reason
+            continue
+        errs.append(abs(r.value / s.plateau - 1))
+        cover.append(abs(r.value - s.plateau) < 2 * r.stderr)
+        onset.append(r.strain - s.onset_strain)
+    assert len(errs) >= 15
+    assert max(errs) < 0.03  # 2.6 % measured (3.6 % before)
+    assert np.mean(cover) >= 0.9
+    assert abs(np.mean(onset)) < 0.005  # +0.002 measured (-0.008 before)
+
+
+def test_onset_estimates_the_settling_strain():
+    # MSER's truncation point is not the 2 % settling strain: on a rise with little noise it
+    # lands +0.005 late (the truncation trades bias for length). Corrected by the median
+    # offset of the surrogates' onsets from their shape's settling strain it lands within
+    # 0.003, and its error covers the offset
+    off, within, moved = [], [], []
+    for seed in range(20):
+        s = S.make("rise", seed=seed, noise=0.01)
+        r = P.detect_plateau(s.x, s.y, p=s.p, q=s.q)
+        off.append(r.strain - s.onset_strain)
+        within.append(abs(off[-1]) < 2 * r.onset_stderr)
+        moved.append(r.extra.get("onset_detected", r.index) + r.extra.get("onset_shift", 0) == r.index)
+    assert abs(np.mean(off)) < 0.003  # +0.0026 measured, +0.0055 before
+    assert np.mean(within) >= 0.9
+    assert all(moved)
+
+
+def test_local_slope_error_matches_the_scatter_of_slopes():
+    # the onset's share of an error is |slope| × onset error, with the slope's own error added:
+    # that error must be the real scatter of fitted slopes (white and AR(1) noise)
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 0.05, 50)
+    for phi in (0.0, 0.5):
+        b, se = [], []
+        for _ in range(400):
+            y = 0.5 * x + S.ar1(x.size, phi, 0.01, rng)
+            bi, si = P._local_slope(x, y, 0, x.size)
+            b.append(bi), se.append(si)
+        assert np.mean(b) == pytest.approx(0.5, abs=3 * np.std(b) / 20)
+        assert np.median(se) == pytest.approx(np.std(b), rel=0.3)
