@@ -11,8 +11,8 @@
 3. runs each stage's engines bare — the settling's scene under its gravity, the settled
    state under the compression's wall servo with gravity on — ``bare_steps`` steps in one
    ``O.run(n, True)``, without the stages' PyRunner, records and checks;
-4. prints per stage: wall time, steps, particle-steps/s, the bare loop's particle-steps/s
-   and the overhead ``1 − ours/bare``; per compression phase its steps, wall time and the
+4. prints per stage: wall time, CPU time, steps, CPU time per step, particle-steps/s, the
+   bare loop's particle-steps/s and the overhead ``1 − ours/bare``; the settling's end; per compression phase its steps, wall time and the
    fraction spent in the stage's own Python (the noise-free part of the overhead); the total
    against the 60 s target; and the machine's load average before and after (the machine may
    be shared: the rates drift with it).
@@ -66,9 +66,11 @@ def bare_compress_rate(settled_ckpt, steps, p_handover):
 
 
 def timed(fn):
-    t0 = time.perf_counter()
+    """``(fn(), wall seconds, CPU seconds of this process)``: on a shared machine the CPU time
+    is the stage's own cost, the wall time also counts the other jobs' share of the cores."""
+    t0, c0 = time.perf_counter(), time.process_time()
     out = fn()
-    return out, time.perf_counter() - t0
+    return out, time.perf_counter() - t0, time.process_time() - c0
 
 
 def main(argv=None):
@@ -95,26 +97,29 @@ def main(argv=None):
             if os.path.exists(q):
                 os.remove(q)
     load0 = os.getloadavg()
-    s_settle, t_settle = timed(lambda: settle.run_settle(packing, settled, quiet=True))
-    _, t_comp = timed(lambda: compress.run_compress(settled, comp, preparation=a.preparation, quiet=True))
+    s_settle, t_settle, c_settle = timed(lambda: settle.run_settle(packing, settled, quiet=True))
+    _, t_comp, c_comp = timed(lambda: compress.run_compress(settled, comp, preparation=a.preparation, quiet=True))
     with Product(comp) as p:
         sc, n = p.summary, int(p.parameters["n_particles"])
     bare_s = bare_settle_rate(packing, a.bare_steps)
     bare_c = bare_compress_rate(settle.checkpoint_path(settled), a.bare_steps, 200e3)
     load1 = os.getloadavg()
-    rows = [("settle", t_settle, int(s_settle["steps"]), bare_s),
-            (f"compress ({a.preparation})", t_comp, int(sc["steps"]), bare_c)]
+    rows = [("settle", t_settle, int(s_settle["steps"]), bare_s, c_settle),
+            (f"compress ({a.preparation})", t_comp, int(sc["steps"]), bare_c, c_comp)]
     print(f"N = {n}, seed {a.seed}; load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} "
           f"{load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on {os.cpu_count()} CPUs")
-    print(f"{'stage':<22}{'wall [s]':>10}{'steps':>9}{'ours [p-steps/s]':>18}{'bare [p-steps/s]':>18}"
-          f"{'overhead':>10}")
-    for name, t, steps, bare in rows:
+    print(f"{'stage':<22}{'wall [s]':>10}{'CPU [s]':>9}{'steps':>9}{'CPU/step':>10}{'ours [p-steps/s]':>18}"
+          f"{'bare [p-steps/s]':>18}{'overhead':>10}")
+    for name, t, steps, bare, cpu in rows:
         ours = n * steps / t
-        print(f"{name:<22}{t:>10.1f}{steps:>9d}{ours:>18.3g}{bare:>18.3g}{1 - ours / bare:>10.1%}")
+        print(f"{name:<22}{t:>10.1f}{cpu:>9.1f}{steps:>9d}{1e3 * cpu / max(steps, 1):>8.2f}ms{ours:>18.3g}"
+              f"{bare:>18.3g}{1 - ours / bare:>10.1%}")
+    print(f"settle: {s_settle['stop']} at step {int(s_settle['steps'])} (unbalanced force "
+          f"{s_settle['unbalanced_force']:.3g}, k = {s_settle['coordination']:.3f}, ε = {s_settle['eps']:.4f})")
     total = t_settle + t_comp
     print(f"preparation (settle + compress): {total:.1f} s (target ≤ {TARGET_SECONDS:g} s: "
           f"{'met' if total <= TARGET_SECONDS else 'NOT met'}); at the bare loops' rates the same steps take "
-          f"{sum(n * r[2] / r[3] for r in rows):.1f} s")
+          f"{sum(n * r[2] / r[3] for r in rows):.1f} s; CPU time {c_settle + c_comp:.1f} s")
     for ph in ("load", "fade", "densify", "hold"):
         if f"{ph}_steps" in sc:
             print(f"  compress:{ph:<8} {sc[f'{ph}_seconds']:>8.1f} s {int(sc[f'{ph}_steps']):>7d} steps, "

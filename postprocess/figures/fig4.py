@@ -1,18 +1,28 @@
-"""Fig. 4: fabric anisotropy ε and coordination k during the compression (compress products).
+"""Fig. 4: fabric anisotropy ε and coordination k during the preparation (compress products).
 
 "Evolution of ε as a measure of the fabric tensor for the compression of the
 anisotropic packing up to the packing fraction equal to 0.64." Left: ``fabric_eps``
 against the solid fraction (box, default; ``--x solid_fraction_bulk`` for the bulk φ;
 ``--x strain`` for the volumetric strain) from the settled state (the product's first
 record) to the compressed one; right: the coordination ``coordination`` against the
-same abscissa, so that a loss of the contact network shows. One line per product,
-labelled with its packing and preparation (``/parameters`` ``preparation``).
+same abscissa, so that a loss of the contact network shows. One line per product; lines
+are coloured by packing and styled by preparation, or by N when every line has the same
+preparation; the legend has one entry per (packing, preparation, N) group. Table I's
+gravitational ε (0.107) and the paper's end range 0.02–0.04 (Sec. III C) are marked.
 
-    python -m postprocess.figures.fig4 [PRODUCTS...] [--x solid_fraction|solid_fraction_bulk|strain]
-        [--packing aniso|iso|all] [--out figures/fig4]
+Inputs, in this order: the compress products named on the command line; else, with
+``--runs``, every compress product under ``runs/``; else the committed table
+``docs/figures/fig4_data.csv`` (so that ``make figures`` draws the figure without any
+run). The table is written from products with ``--export``::
+
+    python -m postprocess.figures.fig4 [PRODUCTS...] [--runs] [--table CSV] [--export CSV]
+        [--x solid_fraction|solid_fraction_bulk|strain] [--packing aniso|iso|all] [--out figures/fig4]
 """
 from __future__ import annotations
 
+import csv
+import io
+import os
 import sys
 
 import numpy as np
@@ -23,11 +33,20 @@ from postprocess.h5md import Product
 from . import style
 from ._common import MissingInput, parser, products_of_kind, run_main
 
-
 X_CHOICES = ("solid_fraction", "solid_fraction_bulk", "strain")
 _X_LABEL = {"solid_fraction": "solid fraction φ (box)", "solid_fraction_bulk": "solid fraction φ (bulk)",
             "strain": "volumetric strain ε_v"}
 _PREP_LINE = {"handover": "-", "dense": "--"}
+_N_LINE = ("-", "--", "-.", ":")
+
+#: the committed table the figure is drawn from when no product is given
+TABLE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                     "docs", "figures", "fig4_data.csv")
+#: the table's columns: one row per record of each product
+COLUMNS = ("product", "packing", "preparation", "N", "seed", "step", "solid_fraction", "solid_fraction_bulk",
+           "strain", "fabric_eps", "coordination")
+#: the paper's end range of ε after the compression (Sec. III C: "values close to 0.02–0.04")
+PAPER_END_RANGE = (0.02, 0.04)
 
 
 def _on(s_ref, s, v):
@@ -40,16 +59,16 @@ def read_compress(path):
     Returns
     -------
     dict
-        ``label``, ``packing``, ``preparation``, ``fabric_eps``, and when recorded
-        ``solid_fraction``, ``solid_fraction_bulk``, ``strain`` (volumetric, ε_v = −tr ε),
-        ``coordination`` (None where absent).
+        ``label``, ``packing``, ``preparation``, ``N``, ``seed``, ``step``, ``fabric_eps``, and
+        when recorded ``solid_fraction``, ``solid_fraction_bulk``, ``strain`` (volumetric,
+        ε_v = −tr ε), ``coordination`` (None where absent).
     """
     with Product(path) as pr:
         if pr.kind != "compress":
             raise ValueError(f"{path}: kind {pr.kind!r}, expected 'compress'")
         prm = pr.parameters
         s_eps, _, feps = pr.series("fabric_eps")
-        out = {"fabric_eps": feps}
+        out = {"fabric_eps": np.asarray(feps, float), "step": np.asarray(s_eps, int)}
         for name in ("solid_fraction", "solid_fraction_bulk", "coordination", "strain"):
             out[name] = None
             if pr.has(name):
@@ -57,62 +76,133 @@ def read_compress(path):
                 v = C.volumetric_strain(v) if name == "strain" else v
                 out[name] = _on(s_eps, s, v)
     prep = str(prm.get("preparation", "")) or "legacy"
-    out.update(packing=str(prm.get("packing", "?")), preparation=prep,
-               label=f"{prm.get('packing', '?')} {prep} N={prm.get('N', prm.get('n_particles', '?'))} "
-                     f"s{prm.get('seed', '?')}")
+    n = prm.get("N", prm.get("n_particles", "?"))
+    out.update(packing=str(prm.get("packing", "?")), preparation=prep, N=str(n), seed=str(prm.get("seed", "?")),
+               label=f"{prm.get('packing', '?')} {prep} N={n} s{prm.get('seed', '?')}", path=str(path))
     return out
 
 
-def make_figure(paths, x="solid_fraction"):
-    """ε (left) and k (right) against φ (or ε_v) for each compress product; returns the figure.
+def export_table(series, path):
+    """Write the series (:func:`read_compress` dicts) as the figure's CSV table (:data:`COLUMNS`),
+    atomically; an absent series is an empty cell."""
+    from postprocess.atomic import atomic_write_text
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    names = set()
+    for d in series:
+        name = f"{d['packing']}-{d['preparation']}-N{d['N']}-s{d['seed']}"
+        while name in names:    # two products of one key (e.g. two routes): kept apart
+            name += "'"
+        names.add(name)
+        for i in range(len(d["fabric_eps"])):
+            row = [name, d["packing"], d["preparation"], d["N"], d["seed"], int(d["step"][i])]
+            for c in COLUMNS[6:]:
+                row.append("" if d[c] is None else f"{float(d[c][i]):.6g}")
+            w.writerow(row)
+    atomic_write_text(path, buf.getvalue())
+    return path
 
-    Line gids: ``fabric_eps:<path>``, ``coordination:<path>`` (the latter only if the
-    product records the coordination).
+
+def read_table(path):
+    """The series of the figure's CSV table, one dict per product (as :func:`read_compress`)."""
+    if not os.path.exists(path):
+        raise MissingInput(f"no table {path} and no compress product given")
+    groups = {}
+    with open(path, newline="") as f:
+        r = csv.DictReader(f)
+        missing = set(COLUMNS) - set(r.fieldnames or ())
+        if missing:
+            raise ValueError(f"{path}: columns {sorted(missing)} missing (expected {', '.join(COLUMNS)})")
+        for row in r:
+            groups.setdefault(row["product"], []).append(row)
+    out = []
+    for name, rows in groups.items():
+        d = {k: rows[0][k] for k in ("packing", "preparation", "N", "seed")}
+        d["step"] = np.array([int(x["step"]) for x in rows])
+        for c in COLUMNS[6:]:
+            v = [x[c] for x in rows]
+            d[c] = None if any(s == "" for s in v) else np.array(v, float)
+        d.update(label=f"{d['packing']} {d['preparation']} N={d['N']} s{d['seed']}", path=f"{path}#{name}")
+        out.append(d)
+    return out
+
+
+def make_figure(series, x="solid_fraction"):
+    """ε (left) and k (right) against φ (or ε_v); returns the figure.
+
+    ``series``: compress product paths or :func:`read_compress` / :func:`read_table` dicts.
+    Line gids: ``fabric_eps:<path>``, ``coordination:<path>`` (the latter only where the
+    coordination is recorded); the marks ``table1`` (Table I's ε) and ``paper_end`` (the
+    paper's end range).
     """
     if x not in X_CHOICES:
         raise ValueError(f"x={x!r}: allowed {', '.join(X_CHOICES)}")
+    data = [read_compress(s) if isinstance(s, (str, os.PathLike)) else s for s in series]
     fig, (ax, axk) = style.figure(width=2 * style.COLUMN_WIDTH, aspect=0.42, ncols=2)
-    for path in paths:
-        d = read_compress(path)
+    # line style: by preparation, or by N when all lines share one preparation
+    by_n = len({d["preparation"] for d in data}) == 1 and len({d["N"] for d in data}) > 1
+    ns = sorted({d["N"] for d in data}, key=lambda v: (len(v), v))
+    seen = set()
+    for d in data:
         xs = d[x]
         if xs is None:
-            raise MissingInput(f"{path} has no {x} series")
+            raise MissingInput(f"{d['path']} has no {x} series")
         st = style.packing_style(d["packing"])
-        ls = _PREP_LINE.get(d["preparation"], ":")
-        (ln,) = ax.plot(xs, d["fabric_eps"], color=st["color"], ls=ls, label=d["label"])
-        ln.set_gid(f"fabric_eps:{path}")
+        ls = _N_LINE[ns.index(d["N"]) % len(_N_LINE)] if by_n else _PREP_LINE.get(d["preparation"], ":")
+        group = (d["packing"], d["preparation"], d["N"])
+        nseeds = sum(1 for e in data if (e["packing"], e["preparation"], e["N"]) == group)
+        label = None
+        if group not in seen:
+            seen.add(group)
+            label = f"{st['label']}, {d['preparation']}, N = {d['N']}" + (f" ({nseeds} seeds)" if nseeds > 1 else "")
+        (ln,) = ax.plot(xs, d["fabric_eps"], color=st["color"], ls=ls, lw=0.8, label=label)
+        ln.set_gid(f"fabric_eps:{d['path']}")
         if d["coordination"] is not None:
-            (lk,) = axk.plot(xs, d["coordination"], color=st["color"], ls=ls, label=d["label"])
-            lk.set_gid(f"coordination:{path}")
+            (lk,) = axk.plot(xs, d["coordination"], color=st["color"], ls=ls, lw=0.8, label=label)
+            lk.set_gid(f"coordination:{d['path']}")
+    from postprocess.table1 import PAPER
+    t1 = PAPER["aniso"]["eps"]
+    ax.axhline(t1, color="0.4", ls=":", lw=0.8, gid="table1", label=f"Table I, gravitational: ε = {t1:g}")
+    ax.axhspan(*PAPER_END_RANGE, color="0.85", lw=0, zorder=0, gid="paper_end",
+               label=f"paper's end range {PAPER_END_RANGE[0]:g}–{PAPER_END_RANGE[1]:g}")
     for a in (ax, axk):
         a.set_xlabel(_X_LABEL[x])
     ax.axhline(0.0, color="0.7", lw=0.5)
     ax.set_ylabel(style.FABRIC_EPS_LABEL)
     axk.set_ylabel("coordination k")
-    if len(paths) > 1:
-        ax.legend(fontsize="x-small")
+    ax.legend(fontsize="xx-small", loc="best")
     return fig
 
 
 def main(argv=None):
     ap = parser("python -m postprocess.figures.fig4", __doc__.splitlines()[0], "fig4")
-    ap.add_argument("products", nargs="*", help="compress products (default: runs/**/*.h5 of kind compress)")
+    ap.add_argument("products", nargs="*", help="compress products")
+    ap.add_argument("--runs", action="store_true", help="every compress product under runs/ (no product given)")
+    ap.add_argument("--table", default=TABLE, help=f"the CSV table drawn when no product is given (default {TABLE})")
+    ap.add_argument("--export", metavar="CSV", help="write the products' series as the figure's table, then draw")
     ap.add_argument("--x", choices=X_CHOICES, default="solid_fraction")
-    ap.add_argument("--packing", default="all", help="packing shown when searching runs/: aniso | iso | all (default: both, their paths side by side)")
+    ap.add_argument("--packing", default="all", help="packing shown: aniso | iso | all (default: both)")
     ns = ap.parse_args(argv)
 
     def build(ns):
-        paths = products_of_kind("compress", ns.products or None)
-        if not ns.products and ns.packing != "all":
-            keep = []
-            for p in paths:
-                with Product(p) as pr:
-                    if str(pr.parameters.get("packing")) == ns.packing:
-                        keep.append(p)
-            paths = keep
-        if not paths:
-            raise MissingInput("no compress product (run `make triaxial` or `make batch` first)")
-        return make_figure(paths, ns.x)
+        if ns.products or ns.runs:
+            paths = products_of_kind("compress", ns.products or None)
+            if not paths:
+                raise MissingInput("no compress product (run `make compress` first)")
+            data = [read_compress(p) for p in paths]
+            if ns.export:
+                export_table(data, ns.export)
+                print(f"fig4: wrote {ns.export}")
+        else:
+            if ns.export:
+                raise MissingInput("--export needs compress products (or --runs)")
+            data = read_table(ns.table)
+        if ns.packing != "all":
+            data = [d for d in data if d["packing"] == ns.packing]
+        if not data:
+            raise MissingInput(f"no series of packing {ns.packing!r}")
+        return make_figure(data, ns.x)
     return run_main("fig4", build, ns)
 
 

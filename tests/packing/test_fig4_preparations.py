@@ -41,3 +41,63 @@ def test_fig4_two_panels_both_preparations_and_bulk_abscissa(tmp_path):
     with pytest.raises(ValueError, match="x="):
         fig4.make_figure([a], x="porosity")
     plt.close("all")
+
+
+def _seeded(tmp_path, packing, N, seed, n=10):
+    w = RunWriter(str(tmp_path / f"{packing}{N}s{seed}.h5"), "compress",
+                  {"packing": packing, "N": N, "seed": seed, "preparation": "handover"},
+                  creator="tests/packing/test_fig4_preparations.py")
+    phi = np.linspace(0.53, 0.567, n)
+    eps = np.linspace(0.128, 0.035, n) if packing == "aniso" else np.linspace(0.0, -0.005, n) + 0.001 * seed
+    for i in range(n):
+        for name, v in (("solid_fraction", phi), ("solid_fraction_bulk", phi + 0.05), ("fabric_eps", eps),
+                        ("coordination", np.linspace(4.7, 4.5, n)), ("strain", np.array([[-0.01 * j] * 3 for j in range(n)]))):
+            w.append(name, i * 1000, i * 1e-4, v[i])
+    w.finish()
+    return w.path
+
+
+def test_fig4_table_round_trip_groups_by_N_and_marks_the_paper(tmp_path):
+    """The committed-table route of `make figures`: products -> CSV -> the same lines; one legend
+    entry per (packing, preparation, N); N told apart by line style; Table I's ε and the paper's
+    end range drawn."""
+    import matplotlib.pyplot as plt
+    paths = [_seeded(tmp_path, pk, N, s) for pk in ("aniso", "iso") for N in (2000, 4000) for s in (1, 2)]
+    csv = str(tmp_path / "fig4_data.csv")
+    fig4.export_table([fig4.read_compress(p) for p in paths], csv)
+    rows = fig4.read_table(csv)
+    assert len(rows) == len(paths)
+    direct = lines_by_gid(fig4.make_figure(paths), "fabric_eps:")
+    table = lines_by_gid(fig4.make_figure(rows), "fabric_eps:")
+    assert sorted(np.concatenate([v[1] for v in direct.values()])) == pytest.approx(
+        sorted(np.concatenate([v[1] for v in table.values()])), abs=1e-6)
+    fig = fig4.make_figure(rows)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert sum("N = 2000 (2 seeds)" in t for t in labels) == 2 and sum("N = 4000 (2 seeds)" in t for t in labels) == 2
+    assert any("0.107" in t for t in labels) and any("0.02" in t for t in labels)
+    assert any(ln.get_gid() == "table1" and ln.get_ydata()[0] == pytest.approx(0.107) for ln in ax.get_lines())
+    styles = {}
+    for ln in ax.get_lines():
+        if (ln.get_gid() or "").startswith("fabric_eps:"):
+            styles.setdefault("4000" if "N4000" in ln.get_gid() else "2000", set()).add(ln.get_linestyle())
+    assert len(styles["2000"]) == len(styles["4000"]) == 1 and styles["2000"] != styles["4000"]
+    # the strain abscissa survives the table
+    fs = fig4.make_figure(rows, x="strain")
+    assert max(np.max(v[0]) for v in lines_by_gid(fs, "fabric_eps:").values()) == pytest.approx(0.27, rel=1e-5)
+    plt.close("all")
+
+
+def test_fig4_main_draws_the_committed_table_without_runs(tmp_path, monkeypatch):
+    paths = [_seeded(tmp_path, "aniso", 2000, 1)]
+    csv = str(tmp_path / "t.csv")
+    out = str(tmp_path / "fig")
+    assert fig4.main([*paths, "--export", csv, "--out", out]) == 0
+    monkeypatch.chdir(tmp_path)          # no runs/ here: the table is the input
+    assert fig4.main(["--table", csv, "--out", out + "2"]) == 0
+    import os
+    assert os.path.exists(out + "2.png")
+    with open(csv, "w") as f:
+        f.write("product,packing\nx,aniso\n")
+    with pytest.raises(ValueError, match="columns"):
+        fig4.read_table(csv)
