@@ -275,19 +275,37 @@ threads-bench: | $(SETUP) ## ms per DEM step against N (2000, 4000, 8000) with 1
 LINES   ?=
 LOCI    := results/loci.h5
 FIGDIR  := figures
+##   FIG_TABLES  folder of the tables Figs. 5-8 and the DEM-vs-EMT figure are drawn from, and of
+##            those figures (committed together)                         (default docs/figures)
+FIG_TABLES ?= docs/figures
+TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_dem_vs_emt
+FIG_COMMON    := postprocess/figures/style.py postprocess/figures/_common.py postprocess/figures/all.py
+LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
 
 .PHONY: loci figures paper batch plateau-bench
-loci: $(SETUP) ## yield-locus table results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, MC fits)
+loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES
 	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI))
+	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
+	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
-figures: $(SETUP) ## every figure of the paper from the existing runs into figures/ (missing inputs: skipped with a message)
-	@$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI)) \
-	  || echo "figures: no loci table (no finished triaxial product): fig8 and fig_dem_vs_emt will be skipped"
-	$(PY) -m postprocess.figures.all --outdir $(FIGDIR)
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from the runs into figures/ if any
+	@$(PY) -m postprocess.figures.all --outdir $(FIGDIR) --only fig4
 
-paper: $(SETUP) ## run what is missing of the Fig. 8 sweep (yade_scripts/tables/fig8.table), then make the figures
+# a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
+$(FIG_TABLES)/fig5.pdf $(FIG_TABLES)/fig6.pdf $(FIG_TABLES)/fig7.pdf: $(FIG_TABLES)/fig%.pdf: $(FIG_TABLES)/partition.csv \
+  postprocess/figures/fig%.py postprocess/figures/fig_partition.py $(FIG_COMMON) | $(SETUP)
+	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig$*
+$(FIG_TABLES)/fig8.pdf: $(LOCI_CSVS) postprocess/figures/fig8.py $(FIG_COMMON) | $(SETUP)
+	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig8
+$(FIG_TABLES)/fig_dem_vs_emt.pdf: $(FIG_TABLES)/dem_vs_emt.csv postprocess/figures/fig_dem_vs_emt.py \
+  postprocess/figures/fig8.py postprocess/dem_vs_emt.py $(EMT_SRC) $(FIG_COMMON) | $(SETUP)
+	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig_dem_vs_emt
+$(FIG_TABLES)/partition.csv $(FIG_TABLES)/dem_vs_emt.csv $(LOCI_CSVS):
+	@echo "$@ is missing: make loci writes the figures' tables from the runs under RUNS=$(RUNS)" >&2; exit 1
+
+paper: $(SETUP) ## run what is missing of the Fig. 8 sweep (yade_scripts/tables/fig8.table), then the tables (make loci) and the figures
 	@# figures from whatever finished even if a job failed; the batch's failure is still the exit status
-	@$(MAKE) batch TABLE=yade_scripts/tables/fig8.table; status=$$?; $(MAKE) figures; exit $$status
+	@$(MAKE) batch TABLE=yade_scripts/tables/fig8.table; status=$$?; $(MAKE) loci && $(MAKE) figures; exit $$status
 
 batch: $(SETUP) ## run TABLE through make, JOBS builds at a time (each prepared state once; finished lines skipped); LINES=3,5-7
 	$(PY) -m yade_scripts.runner $(TABLE) --jobs "$(JOBS)" --make "$(MAKE)" $(if $(LINES),--lines $(LINES))

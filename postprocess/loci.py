@@ -453,44 +453,48 @@ def _fmt(v, dtype):
     return str(v)
 
 
-def write_csv(tables, stem):
-    """Write ``<stem>_runs.csv``, ``<stem>_points.csv``, ``<stem>_fits.csv`` (SI, schema order)."""
-    paths = []
-    for tname, spec in schema.LOCI_TABLES.items():
-        cols = tables[tname]
-        n = len(cols[spec[0].name])
+def write_csv_table(cols, spec, path):
+    """Write one column table (``{column: array}``, columns ``spec``) to ``path`` whole: a
+    temporary file renamed when complete, so a reader never sees half a table."""
+    n = len(cols[spec[0].name])
 
-        def w(tmp, spec=spec, cols=cols, n=n):
-            with open(tmp, "w", newline="") as fh:
-                wr = csv.writer(fh)
-                wr.writerow([c.name for c in spec])
-                for i in range(n):
-                    wr.writerow([_fmt(cols[c.name][i], c.dtype) for c in spec])
-        paths.append(atomic_write(f"{stem}_{tname}.csv", w, ".csv"))
-    return paths
+    def w(tmp):
+        with open(tmp, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            wr.writerow([c.name for c in spec])
+            for i in range(n):
+                wr.writerow([_fmt(cols[c.name][i], c.dtype) for c in spec])
+    return atomic_write(path, w, ".csv")
+
+
+def read_csv_table(path, spec):
+    """Read a table written by :func:`write_csv_table` (its header must be ``spec``'s columns)."""
+    with open(path, newline="") as fh:
+        rd = csv.reader(fh)
+        head = next(rd)
+        if head != [c.name for c in spec]:
+            raise ValueError(f"{path}: columns {head} != schema {[c.name for c in spec]}")
+        rows = list(rd)
+    cols = {}
+    for j, c in enumerate(spec):
+        vals = [r[j] for r in rows]
+        if c.dtype == "f":
+            cols[c.name] = np.array([float(v) for v in vals], float)
+        elif c.dtype == "i":
+            cols[c.name] = np.array([int(v) for v in vals], np.int64)
+        else:
+            cols[c.name] = np.array(vals, dtype=object)
+    return cols
+
+
+def write_csv(tables, stem):
+    """Write ``<stem>_runs.csv``, ``<stem>_points.csv``, ... (every loci table; SI, schema order)."""
+    return [write_csv_table(tables[tname], spec, f"{stem}_{tname}.csv") for tname, spec in schema.LOCI_TABLES.items()]
 
 
 def read_csv(stem):
     """Read the CSV companions back into the same ``{table: {col: array}}`` structure."""
-    tables = {}
-    for tname, spec in schema.LOCI_TABLES.items():
-        with open(f"{stem}_{tname}.csv", newline="") as fh:
-            rd = csv.reader(fh)
-            head = next(rd)
-            if head != [c.name for c in spec]:
-                raise ValueError(f"{stem}_{tname}.csv: columns {head} != schema {[c.name for c in spec]}")
-            rows = list(rd)
-        cols = {}
-        for j, c in enumerate(spec):
-            vals = [r[j] for r in rows]
-            if c.dtype == "f":
-                cols[c.name] = np.array([float(v) for v in vals], float)
-            elif c.dtype == "i":
-                cols[c.name] = np.array([int(v) for v in vals], np.int64)
-            else:
-                cols[c.name] = np.array(vals, dtype=object)
-        tables[tname] = cols
-    return tables
+    return {tname: read_csv_table(f"{stem}_{tname}.csv", spec) for tname, spec in schema.LOCI_TABLES.items()}
 
 
 def format_table(tables):

@@ -321,5 +321,84 @@ LOCI_TREND = tuple(c for c in LOCI_FITS if c.name in ("model", "N", "inertial_nu
     Column("verdict", "1", "s", "the test in plain words"),
 )
 
+#: the curvature test under every yield measure a run records (postprocess.loci_measures):
+#: keyed as the fits, one row per packing and measure
+LOCI_MEASURES = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
+    Column("measure", "1", "s", "plateau (q_T plateau onset, the paper's) | peak (peak of the paper's q)"),
+    Column("description", "1", "s", "the measure in words"),
+    Column("n_points", "1", "i", "pressures fitted"),
+    Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
+    Column("P_max_Pa", "Pa", "f", "highest confining pressure fitted"),
+    Column("seeds_min", "1", "i", "fewest seeds of a point"),
+    Column("seeds_max", "1", "i", "most seeds of a point"),
+    Column("q_over_p_low", "1", "f", "q/p of the point at the lowest pressure (seed means)"),
+    Column("q_over_p_high", "1", "f", "q/p of the point at the highest pressure (seed means)"),
+    Column("fabric_eps0", "1", "f", "the packing's ε at the start of its triaxial tests"),
+    Column("M", "1", "f", "slope of q = M p through the origin"),
+    Column("M_lo", "1", "f", "lower end of the 95 % interval of M"),
+    Column("M_hi", "1", "f", "upper end of the 95 % interval of M"),
+    Column("b", "1", "f", "exponent of q = q_ref (p/p_ref)^b (1: Mohr–Coulomb through the origin)"),
+    Column("b_lo", "1", "f", "lower end of the 95 % interval of b"),
+    Column("b_hi", "1", "f", "upper end of the 95 % interval of b"),
+    Column("b_pvalue", "1", "f", "two-sided p-value of b = 1"),
+    Column("n_seed_loci", "1", "i", "seeds whose own locus gave a b"),
+    Column("b_seeds", "1", "f", "mean of the per-seed b's"),
+    Column("b_seeds_ci95", "1", "f", "half-width of the 95 % t interval of b_seeds (NaN below 2 seeds)"),
+    Column("curved", "1", "i", "1 if b = 1 is rejected at 95 %, 0 if not, -1 if not fitted"),
+    Column("verdict", "1", "s", "the test in plain words"),
+)
+
 LOCI_TABLES = {"runs": LOCI_RUNS, "points": LOCI_POINTS, "fits": LOCI_FITS, "curvature": LOCI_CURVATURE,
                "trend": LOCI_TREND}
+
+
+# ==========================================================================================
+# FIGURE tables — the small CSV tables the paper's figures are drawn from (docs/figures)
+# ==========================================================================================
+# Written from the runs by ``make loci`` (``python -m postprocess.figures.all --write-tables``),
+# read by ``make figures``, which then needs no run. One header line, the columns in this
+# order, SI (unit in the column name); q is the paper's q = (σ_xx − σ_zz)/2, p = −tr σ/3.
+
+#: Figs. 5–7: the stress partition of every run drawn, one row per record
+PARTITION_CURVES = tuple(c for c in _SWEEP if c.name in ("packing", "P_Pa", "model", "N", "compaction_end")) + (
+    Column("seed", "1", "i", "packing seed"),
+    Column("eps_q", "1", "f", "deviatoric strain of the record"),
+    Column("q_over_p", "1", "f", "paper's q over p"),
+    Column("qN_over_p", "1", "f", "normal-force part q_N of q, over p"),
+    Column("qT_over_p", "1", "f", "tangential-force part q_T of q, over p"),
+    Column("onset_eps_q", "1", "f", "ε_q of the run's q_T plateau onset (postprocess.plateau; NaN if none), "
+           "the same on every row of a run"),
+)
+
+#: the EMT at each locus point's measured state beside the DEM's q/p (postprocess.dem_vs_emt)
+DEM_VS_EMT = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
+    Column("P_Pa", "Pa", "f", "confining pressure of the triaxial tests"),
+    Column("n_seeds", "1", "i", "runs (seeds) averaged"),
+    Column("ci_source", "1", "s", "seeds | within-run: what the 95 % intervals contain (LOCI_POINTS)"),
+    Column("p_Pa", "Pa", "f", "DEM: mean over seeds of p at the q_T plateau onset"),
+    Column("p_ci95_Pa", "Pa", "f", "half-width of its 95 % interval"),
+    Column("q_Pa", "Pa", "f", "DEM: mean over seeds of the paper's q there"),
+    Column("q_ci95_Pa", "Pa", "f", "half-width of its 95 % interval"),
+    Column("q_over_p", "1", "f", "DEM: q_Pa / p_Pa, the initial-yield measure compared with the EMT"),
+    Column("q_over_p_ci95", "1", "f", "half-width of the 95 % interval of the seed mean of q/p"),
+    Column("fabric_eps0", "1", "f", "measured ε at the start of the triaxial test (first record), seed mean"),
+    Column("fabric_eps0_err", "1", "f", "its SD/sqrt(n) (0 for one seed)"),
+    Column("coordination0", "1", "f", "measured coordination number k there (first record of coordination), seed mean"),
+    Column("solid_fraction0", "1", "f", "measured solid fraction φ there (first record of solid_fraction), seed mean"),
+    Column("eps_settled", "1", "f", "ε of the settled heap before compression (last record of settled.h5's "
+           "fabric_eps beside the runs; NaN if none)"),
+    Column("emt_omega", "1", "f", "EMT first-yield q/p ω(ε) of the elastic consolidated state (Eq. 19) at fabric_eps0"),
+    Column("emt_q_over_p", "1", "f", "EMT first-yield q/p at p_Pa with the model's own p₁ (ω, or χ where "
+           "consolidation slides: |ε| beyond the sliding thresholds)"),
+    Column("emt_bent", "1", "i", "1 if the model's own consolidation slides at p_Pa (χ applies), else 0"),
+    Column("p1_imposed_Pa", "Pa", "f", "first-sliding pressure imposed for emt_chi_imposed (the reading of "
+           "the paper's Figs. 1–3)"),
+    Column("emt_chi_imposed", "1", "f", "EMT first-yield q/p with p₁ imposed: χ(p/p₁) (Eq. 25) for p_Pa > p₁, "
+           "ω below; Eq. (6) then holds at p₁ only at ε = ε*"),
+    Column("emt_omega_settled", "1", "f", "ω at eps_settled (NaN without a settled product)"),
+    Column("eps_paper", "1", "f", "the paper's Table I ε of the packing (NaN for a packing it does not have)"),
+    Column("emt_omega_paper", "1", "f", "ω at eps_paper"),
+    Column("eps_match", "1", "f", "the ε at which the EMT's ω equals the DEM's q/p (NaN outside ω's range)"),
+    Column("eps_match_lo", "1", "f", "eps_match of q/p − q_over_p_ci95"),
+    Column("eps_match_hi", "1", "f", "eps_match of q/p + q_over_p_ci95"),
+)

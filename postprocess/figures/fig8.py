@@ -11,6 +11,7 @@ q = q_ref (p/p_ref)^b (dotted), with their 95 % intervals in the legend
 shows as a sloping q/p. The text line states N, seeds per point and the contact law.
 
     python -m postprocess.figures.fig8 [--loci results/loci.h5] [--out figures/fig8]
+    python -m postprocess.figures.fig8 --tables docs/figures    # from loci_{points,fits,curvature}.csv
 """
 from __future__ import annotations
 
@@ -209,6 +210,10 @@ def make_figure(tables, residuals=True):
     return fig
 
 
+#: the stem of the loci tables in a tables folder (``<stem>_points.csv``, ...)
+TABLE_STEM = "loci"
+
+
 def load(path):
     from postprocess.loci import read_hdf5
 
@@ -217,11 +222,22 @@ def load(path):
     return read_hdf5(path)[0]
 
 
+def load_tables(folder):
+    """The loci tables of a tables folder (``loci_*.csv``, written by ``make loci``)."""
+    from postprocess.loci import read_csv
+
+    stem = os.path.join(folder, TABLE_STEM)
+    if not os.path.exists(stem + "_points.csv"):
+        raise MissingInput(f"no loci tables {stem}_*.csv (run `make loci` to write them from the runs)")
+    return read_csv(stem)
+
+
 def main(argv=None):
     ap = parser("python -m postprocess.figures.fig8", __doc__.splitlines()[0], "fig8")
     ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
+    ap.add_argument("--tables", help=f"draw from TABLES/{TABLE_STEM}_*.csv instead (make figures)")
     ns = ap.parse_args(argv)
-    return run_main("fig8", lambda ns: make_figure(load(ns.loci)), ns)
+    return run_main("fig8", lambda ns: make_figure(load_tables(ns.tables) if ns.tables else load(ns.loci)), ns)
 
 
 if __name__ == "__main__":

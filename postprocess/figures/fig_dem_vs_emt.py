@@ -1,20 +1,24 @@
-"""DEM yield loci and the EMT loci on the same axes (a figure the paper does not have).
+"""DEM yield loci beside the EMT at the tested states (a figure the paper does not have).
 
-The EMT (:func:`emt.locus`, Eqs. 19 and 25) is evaluated for each packing with the packing's own
-measured coordination number k and solid fraction φ, taken at the start of its triaxial tests
-(first record of ``coordination``, ``solid_fraction``, averaged over the packing's runs), the
-paper's material (G = 17 GPa, ν = 0.2, μ = 0.2, D = 0.3 mm, :class:`emt.Specimen` defaults),
-and three fabric anisotropies ε, so that a reader sees how far ε moves the theory:
+Drawn from the DEM-vs-EMT table (:mod:`postprocess.dem_vs_emt`: per locus point the DEM's
+seed-mean (p, q) at the q_T plateau onset with 95 % intervals, and the measured ε, k, φ at the
+start of the triaxial tests). Panel (a), q against p: the DEM points and, per packing, the
+EMT's first-yield locus (:func:`emt.locus`, Eqs. 19 and 25, the paper's material
+G = 17 GPa, ν = 0.2, μ = 0.2) at the packing's measured k and φ and at three fabric
+anisotropies ε, so that a reader sees how far ε moves the theory:
 
-* the tested ε: first record of ``fabric_eps`` of the triaxial runs (solid line);
-* the settled ε: last record of ``fabric_eps`` of the settled heap (``settled.h5`` beside the
-  runs), before compression changed it (dashed; absent when no settled product is found);
+* the tested ε: ``fabric_eps0``, the first record of ``fabric_eps`` of the triaxial runs (solid);
+* the settled ε: the settled heap's last ``fabric_eps``, before compression changed it (dashed;
+  absent when no settled product was found);
 * the paper's ε of Table I (:data:`postprocess.table1.PAPER`) (dotted).
 
-DEM points: seed means with their 95 % intervals (:mod:`postprocess.locus_stats`). The
-paper's Sec. III D compares Figs. 3 and 8 only qualitatively; this puts them on one plot.
+Panel (b), q/p against ε: the EMT's ω(ε) (Eq. 19) and the DEM points at their measured ε, each
+joined by a thin line to the ε at which ω equals its q/p (``eps_match``): the ε the theory
+would need to give the DEM's initial yield. The paper's Sec. III D compares Figs. 3 and 8 only
+qualitatively; this puts them on one plot.
 
-    python -m postprocess.figures.fig_dem_vs_emt [--loci results/loci.h5] [--runs runs] [--out ...]
+    python -m postprocess.figures.fig_dem_vs_emt --tables docs/figures [--out ...]   # from dem_vs_emt.csv
+    python -m postprocess.figures.fig_dem_vs_emt [--loci results/loci.h5] [--out ...]  # from the runs
 """
 from __future__ import annotations
 
@@ -25,67 +29,35 @@ import numpy as np
 
 from . import style
 from ._common import LOCI_FILE, MissingInput, parser, run_main
-from .fig8 import MARKERS, _name, caption_line, groups, interval_columns, load
+from .fig8 import MARKERS, _extra, _name, caption_line, groups, interval_columns, load
 
 #: line style of each ε the theory is evaluated at
 EPS_KINDS = (("tested", "-"), ("settled", "--"), ("paper", ":"))
+#: the file of the table in a tables folder
+TABLE = "dem_vs_emt.csv"
+#: ε range of the ω(ε) curve of panel (b)
+EPS_CURVE = (-0.1, 0.4)
 
 
-def _settled_eps(path):
-    """Last ``fabric_eps`` of the ``settled.h5`` beside triaxial product ``path`` (NaN if none)."""
-    from postprocess.h5md import Product
-
-    f = os.path.join(os.path.dirname(str(path)), "settled.h5")
-    if not os.path.exists(f):
-        return np.nan
-    try:
-        with Product(f) as pr:
-            if not pr.has("fabric_eps"):
-                return np.nan
-            v = pr.series("fabric_eps")[2]
-    except Exception:  # an unreadable settled product only costs the dashed line
-        return np.nan
-    return float(v[-1]) if len(v) else np.nan
-
-
-def measured_structure(curves):
-    """``{packing: {"eps", "k", "phi", "eps_settled", "n"}}`` from each run's first record (and
-    the settled product beside it). Missing series give NaN (the EMT default is then used for
-    k and φ, and the legend says the value used)."""
-    acc = {}
-    for c in curves:
-        d = acc.setdefault(str(c.parameters.get("packing")), {"eps": [], "k": [], "phi": [], "eps_settled": []})
-        for key, name in (("eps", "fabric_eps"), ("k", "coordination"), ("phi", "solid_fraction")):
-            s = c.series.get(name)
-            d[key].append(float(s[0]) if s is not None and len(s) else np.nan)
-        d["eps_settled"].append(_settled_eps(c.path))
+def structure(table):
+    """``{locus key: {"eps", "k", "phi", "eps_settled", "eps_paper", "n"}}`` of a DEM-vs-EMT
+    table: the means over the key's points, weighted by their seeds."""
     out = {}
-    for pk, d in acc.items():
-        out[pk] = {k: (float(np.nanmean(v)) if np.isfinite(v).any() else np.nan) for k, v in d.items()}
-        out[pk]["n"] = len(d["eps"])
+    for key, idx in groups(table).items():
+        w = np.asarray(table["n_seeds"][idx], float)
+        d = {}
+        for name, col in (("eps", "fabric_eps0"), ("k", "coordination0"), ("phi", "solid_fraction0"),
+                          ("eps_settled", "eps_settled"), ("eps_paper", "eps_paper")):
+            v = np.asarray(table[col][idx], float)
+            ok = np.isfinite(v)
+            d[name] = float(np.average(v[ok], weights=w[ok])) if ok.any() else np.nan
+        d["n"] = int(w.sum())
+        out[key] = d
     return out
 
 
-def paper_eps(packing):
-    """Table I's ε of a packing (NaN for a packing the paper does not have)."""
-    from postprocess.table1 import PAPER
-
-    return float(PAPER.get(str(packing), {}).get("eps", np.nan))
-
-
-def _emt_locus_function():
-    """The EMT's bent-locus function q(p) (``emt.locus``; ``emt.yield_locus`` in early versions)."""
-    import emt
-
-    for name in ("locus", "yield_locus"):
-        f = getattr(emt, name, None)
-        if callable(f):
-            return f
-    raise ImportError("emt has no locus function (looked for emt.locus, emt.yield_locus)")
-
-
-def emt_locus(p_pa, eps, k=np.nan, phi=np.nan, model=None):
-    """EMT q(p) [Pa] for the measured structure (defaults for NaN entries).
+def emt_locus(p_pa, eps, k=np.nan, phi=np.nan):
+    """EMT first-yield q(p) [Pa] for a measured structure (the EMT's defaults for NaN k, φ).
 
     Returns
     -------
@@ -93,95 +65,118 @@ def emt_locus(p_pa, eps, k=np.nan, phi=np.nan, model=None):
     """
     import emt
 
-    locus = _emt_locus_function()
-    kw = {"eps": float(eps)}
-    if np.isfinite(k):
-        kw["k"] = float(k)
-    if np.isfinite(phi):
-        kw["phi"] = float(phi)
-    sp = emt.Specimen.make(**kw)
-    res = locus(np.asarray(p_pa, float), sp)
+    from postprocess.dem_vs_emt import specimen
+
+    sp = specimen(eps, k, phi)
+    res = emt.locus(np.asarray(p_pa, float), sp)
     return np.asarray(res.q, float), {"eps": sp.fabric.eps, "k": sp.fabric.k, "phi": sp.phi}, \
         np.asarray(res.bent, bool)
 
 
-def make_figure(tables, structure, n_curve=60):
-    """DEM points (loci ``points`` table) and EMT curves per packing, at three ε.
+def _suffix(key, multi):
+    return key[0] if not multi else (f"{key[0]}/{key[1]}/N{key[2]}/I{key[3]:g}"
+                                     + ("" if key[4] in ("walls", "handover") else f"/{key[4]}")
+                                     + "".join(f"/{v}" for v in _extra(key)))
 
-    Parameters
-    ----------
-    tables : dict
-        Loci tables (:func:`postprocess.loci.read_hdf5`).
-    structure : dict
-        ``{packing: {"eps", "k", "phi", "eps_settled"}}`` (:func:`measured_structure`).
 
-    Line gids (kPa): ``dem:<packing>`` (markers), ``emt:<packing>`` (the tested ε),
-    ``emt_settled:<packing>``, ``emt_paper:<packing>``.
+def make_figure(table, n_curve=60):
+    """Panels (a) q(p) and (b) q/p(ε) of a DEM-vs-EMT table (:func:`postprocess.dem_vs_emt.build`).
+
+    Line gids (stresses in kPa): ``dem:<packing>`` (markers of (a)), ``emt:<packing>`` (the tested
+    ε), ``emt_settled:<packing>``, ``emt_paper:<packing>``; in (b) ``omega`` (ω(ε)),
+    ``dem_qp:<packing>`` (markers) and ``match:<packing>:<i>`` (point i to its eps_match). With
+    several models/N/I/preparations the suffix is ``<packing>/<model>/N<N>/I<I>[/<preparation>]``.
     """
-    pts = tables["points"]
-    gr = groups(pts)
+    from postprocess.dem_vs_emt import omega
+
+    gr = groups(table)
     if not gr:
-        raise MissingInput("the loci table has no point")
-    _, q_hw, _, _ = interval_columns(pts)
-    fig, ax = style.figure(aspect=0.9)
-    pmax = float(np.nanmax(pts["p_Pa"])) * 1.08
-    done = set()
-    handles = []
+        raise MissingInput("the DEM-vs-EMT table has no point")
+    p_hw, q_hw, qp_hw, _ = interval_columns(table)
+    st_all = structure(table)
+    fig, (ax, axe) = style.figure(aspect=1.6, nrows=2, gridspec_kw={"height_ratios": [3, 2], "hspace": 0.35})
+    pmax = float(np.nanmax(table["p_Pa"] + np.nan_to_num(p_hw))) * 1.08
+    pp = np.linspace(pmax / n_curve, pmax, n_curve)
     multi = len({k[1:] for k in gr}) > 1
+    handles = []
     for key, idx in gr.items():
-        packing = key[0]
-        st = style.packing_style(packing)
-        cont = ax.errorbar(style.kpa(pts["p_Pa"][idx]), style.kpa(pts["q_Pa"][idx]),
-                           yerr=style.kpa(q_hw[idx]), ls="none",
-                           marker=MARKERS.get(packing, "o"), mfc="none", color=st["color"],
-                           capsize=1.5, elinewidth=0.6, label=f"DEM, {_name(key, multi)}")
-        cont.lines[0].set_gid(f"dem:{packing}")
+        packing, suffix = key[0], _suffix(key, multi)
+        pst = style.packing_style(packing)
+        name = _name(key, multi)
+        mk = dict(ls="none", marker=MARKERS.get(packing, "o"), mfc="none", color=pst["color"],
+                  capsize=1.5, elinewidth=0.6)
+        cont = ax.errorbar(style.kpa(table["p_Pa"][idx]), style.kpa(table["q_Pa"][idx]),
+                           xerr=style.kpa(p_hw[idx]), yerr=style.kpa(q_hw[idx]), label=f"DEM, {name}", **mk)
+        cont.lines[0].set_gid(f"dem:{suffix}")
         handles.append(cont)
-        if packing in done:
-            continue
-        done.add(packing)
-        s = structure.get(packing, {})
-        pp = np.linspace(pmax / n_curve, pmax, n_curve)
+        s = st_all[key]
         for kind, ls in EPS_KINDS:
-            eps = {"tested": s.get("eps", np.nan), "settled": s.get("eps_settled", np.nan),
-                   "paper": paper_eps(packing)}[kind]
+            eps = s["eps" if kind == "tested" else f"eps_{kind}"]
             if not np.isfinite(eps):
-                print(f"fig_dem_vs_emt: no {kind} ε for packing {packing}: that EMT curve skipped", file=sys.stderr)
+                print(f"fig_dem_vs_emt: no {kind} ε for {name}: that EMT curve skipped", file=sys.stderr)
                 continue
             try:
-                q, used, bent = emt_locus(pp, eps, s.get("k", np.nan), s.get("phi", np.nan))
+                q, used, bent = emt_locus(pp, eps, s["k"], s["phi"])
             except Exception as e:  # an EMT domain error must not sink the DEM part of the figure
-                print(f"fig_dem_vs_emt: EMT failed for {packing} (ε={eps:.3g}): {e}", file=sys.stderr)
+                print(f"fig_dem_vs_emt: EMT failed for {name} (ε={eps:.3g}): {e}", file=sys.stderr)
                 continue
-            (ln,) = ax.plot(style.kpa(pp), style.kpa(q), color=st["color"], lw=0.9, ls=ls,
-                            label=(f"EMT, {st['label']}, {kind} ε = {used['eps']:.3f}"
+            (ln,) = ax.plot(style.kpa(pp), style.kpa(q), color=pst["color"], lw=0.9, ls=ls,
+                            label=(f"EMT, {name}, {kind} ε = {used['eps']:.3f}"
                                    + (f" (k = {used['k']:.2f}, φ = {used['phi']:.3f})" if kind == "tested" else "")
                                    + (", bent" if bent.any() else "")))
-            ln.set_gid(("emt:" if kind == "tested" else f"emt_{kind}:") + packing)
+            ln.set_gid(("emt:" if kind == "tested" else f"emt_{kind}:") + suffix)
             handles.append(ln)
+        # (b): the points at their ε, joined to the ε at which ω matches them
+        x, y = np.asarray(table["fabric_eps0"][idx], float), np.asarray(table["q_over_p"][idx], float)
+        cq = axe.errorbar(x, y, xerr=np.asarray(table["fabric_eps0_err"][idx], float), yerr=qp_hw[idx], **mk)
+        cq.lines[0].set_gid(f"dem_qp:{suffix}")
+        for j, i in enumerate(idx):
+            m = float(table["eps_match"][i])
+            if np.isfinite(m):
+                (lm,) = axe.plot([x[j], m], [y[j], y[j]], color=pst["color"], lw=0.4, alpha=0.5)
+                lm.set_gid(f"match:{suffix}:{j}")
+    ee = np.linspace(*EPS_CURVE, 120)
+    (lw,) = axe.plot(ee, [omega(e) for e in ee], color="k", lw=0.9,
+                     label=r"EMT $\omega(\varepsilon)$, Eq. (19); thin lines: the ε where $\omega$ = DEM $q/p$")
+    lw.set_gid("omega")
+    handles.append(lw)
     ax.set_xlim(0, style.kpa(pmax))
     ax.set_ylim(bottom=0)
     ax.set_xlabel(style.P_LABEL)
     ax.set_ylabel(style.Q_LABEL)
-    ax.set_title(caption_line(pts, [i for idx in gr.values() for i in idx]), fontsize=6)
-    # below the axes, never over the data
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=5.5, ncol=1)
+    ax.set_title(caption_line(table, [i for idx in gr.values() for i in idx]), fontsize=6)
+    axe.set_xlim(*EPS_CURVE)
+    axe.set_xlabel(style.FABRIC_EPS_LABEL + " at the start of the test")
+    axe.set_ylabel(style.Q_OVER_P_AXIS)
+    for a, letter in zip((ax, axe), "ab"):
+        a.text(0.015, 0.96, f"({letter})", transform=a.transAxes, va="top", fontsize=7)
+    # below the panels, never over the data
+    axe.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.3), fontsize=5.5, ncol=1)
     return fig
+
+
+def load_table(folder):
+    """The DEM-vs-EMT table of a tables folder (written by ``make loci``)."""
+    from postprocess.dem_vs_emt import read_csv
+
+    path = os.path.join(folder, TABLE)
+    if not os.path.exists(path):
+        raise MissingInput(f"no table {path} (run `make loci` to write it from the runs)")
+    return read_csv(path)
 
 
 def main(argv=None):
     ap = parser("python -m postprocess.figures.fig_dem_vs_emt", __doc__.splitlines()[0], "fig_dem_vs_emt")
-    ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
-    ap.add_argument("--runs", default="runs", help="where the triaxial products are (for ε, k, φ)")
+    ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE}); the runs it names "
+                    "give ε, k, φ")
+    ap.add_argument("--tables", help=f"draw from TABLES/{TABLE} instead (make figures)")
     ns = ap.parse_args(argv)
 
     def build(ns):
-        from postprocess.runs import find_triaxial, load_triaxial
-        tables = load(ns.loci)
-        paths = find_triaxial(ns.runs)
-        if not paths:
-            raise MissingInput(f"no triaxial product under {ns.runs} to measure ε, k, φ")
-        return make_figure(tables, measured_structure([load_triaxial(p) for p in paths]))
+        if ns.tables:
+            return make_figure(load_table(ns.tables))
+        from postprocess.dem_vs_emt import build as table
+        return make_figure(table(load(ns.loci)))
     return run_main("fig_dem_vs_emt", build, ns)
 
 

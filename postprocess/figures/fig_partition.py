@@ -7,11 +7,19 @@ Shared by :mod:`.fig5` (isotropic, 800 kPa), :mod:`.fig6` (anisotropic, 800 kPa)
 the runs of all three) and each draws, dashed, the same packing at the other pressure
 (800 ↔ 5000 kPa) when that run exists.
 
+The curves come from the triaxial products, or from the table they are written to
+(``partition.csv``, columns :data:`postprocess.schema.PARTITION_CURVES`: ``make loci`` writes it
+from the runs, ``make figures`` draws from it without them). Where runs of several
+preparations exist, the figures draw the default one's (``handover``) when it is there.
+
     python -m postprocess.figures.fig_partition --packing aniso --P 800 [PRODUCTS...] [--out ...]
+    python -m postprocess.figures.fig_partition --packing aniso --P 800 --tables docs/figures
 """
 from __future__ import annotations
 
+import os
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,12 +39,91 @@ PAPER_FIGURES = {"fig5": ("iso", 800.0), "fig6": ("aniso", 800.0), "fig7": ("ani
 #: the pressure drawn dashed beside each one [kPa]
 COMPARE_P_KPA = {800.0: 5000.0, 5000.0: 800.0}
 YLABEL = r"$q/p$, $q_N/p$, $q_T/p$" + "\n" + style.Q_DEF
+#: the file of the curves in a tables folder
+TABLE = "partition.csv"
+#: the preparation drawn when runs of several exist
+DEFAULT_PREPARATION = "handover"
+
+
+@dataclass
+class Curve:
+    """One run's partition curves, from a product or from the table (SI, the paper's q).
+
+    ``onset`` is the ε_q of the q_T plateau onset (NaN if none).
+    """
+
+    packing: str
+    P: float
+    model: str
+    N: int
+    compaction_end: str
+    seed: int
+    eps_q: np.ndarray
+    q_over_p: np.ndarray
+    qN_over_p: np.ndarray
+    qT_over_p: np.ndarray
+    onset: float = np.nan
+
+    @classmethod
+    def of(cls, c):
+        """The Curve of a :class:`postprocess.runs.TriaxialCurves` (a Curve is returned as is)."""
+        if isinstance(c, cls):
+            return c
+        prm = c.parameters
+        onset = np.nan
+        if c.q_T is not None:
+            try:
+                onset = float(detect_plateau(c.eps_q, c.q_T).strain)
+            except PlateauNotReached:
+                pass
+        nan = np.full(np.shape(c.eps_q), np.nan)
+        return cls(str(prm.get("packing")), float(prm.get("P", np.nan)), str(prm.get("model", "")),
+                   int(prm.get("N", -1)), str(prm.get("compaction_end", "walls")), int(prm.get("seed", -1)),
+                   np.asarray(c.eps_q, float), np.asarray(c.q_over_p, float),
+                   nan if c.q_N is None else np.asarray(c.qN_over_p, float),
+                   nan if c.q_T is None else np.asarray(c.qT_over_p, float), onset)
+
+
+def write_table(curves, path):
+    """Write the curves (Curves or TriaxialCurves) to ``path`` whole, one row per record."""
+    from postprocess import schema
+    from postprocess.loci import write_csv_table
+
+    cols = {c.name: [] for c in schema.PARTITION_CURVES}
+    for c in map(Curve.of, curves):
+        n = len(c.eps_q)
+        for name, v in (("packing", c.packing), ("P_Pa", c.P), ("model", c.model), ("N", c.N),
+                        ("compaction_end", c.compaction_end), ("seed", c.seed), ("onset_eps_q", c.onset)):
+            cols[name] += [v] * n
+        for name in ("eps_q", "q_over_p", "qN_over_p", "qT_over_p"):
+            cols[name] += list(getattr(c, name))
+    kinds = {c.name: c.dtype for c in schema.PARTITION_CURVES}
+    arrays = {k: np.array(v, dtype={"f": float, "i": np.int64, "s": object}[kinds[k]]) for k, v in cols.items()}
+    return write_csv_table(arrays, schema.PARTITION_CURVES, path)
+
+
+def read_table(path):
+    """The Curves of a table written by :func:`write_table`, in file order."""
+    from postprocess import schema
+    from postprocess.loci import read_csv_table
+
+    if not os.path.exists(path):
+        raise MissingInput(f"no table {path} (run `make loci` to write it from the runs)")
+    t = read_csv_table(path, schema.PARTITION_CURVES)
+    keys = list(zip(t["packing"], t["P_Pa"], t["model"], t["N"], t["compaction_end"], t["seed"]))
+    out = []
+    for key in dict.fromkeys(keys):
+        sel = np.array([k == key for k in keys])
+        out.append(Curve(str(key[0]), float(key[1]), str(key[2]), int(key[3]), str(key[4]), int(key[5]),
+                         *(t[n][sel] for n in ("eps_q", "q_over_p", "qN_over_p", "qT_over_p")),
+                         float(t["onset_eps_q"][sel][0])))
+    return out
 
 
 def limits(curves):
     """Shared axis ranges ``(xmax, ymin, ymax)`` of the partition curves of ``curves``."""
     xs, ys = [], []
-    for c in curves:
+    for c in map(Curve.of, curves):
         xs.append(np.nanmax(c.eps_q))
         for attr, _, _ in SERIES:
             y = getattr(c, attr)
@@ -52,7 +139,7 @@ def limits(curves):
 def _draw(ax, c, i, ls, lw, alpha, gid_prefix, labels):
     for attr, label, color in SERIES:
         y = getattr(c, attr)
-        if y is None:
+        if y is None or not np.isfinite(y).any():
             continue
         (ln,) = ax.plot(c.eps_q, y, color=color, ls=ls, lw=lw, alpha=alpha, label=label if labels else None)
         ln.set_gid(f"{gid_prefix}{attr}:{i}")
@@ -63,9 +150,9 @@ def make_figure(curves, title=None, mark_yield=True, compare=(), compare_label=N
 
     Parameters
     ----------
-    curves : list of TriaxialCurves
+    curves : list of Curve or TriaxialCurves
         The runs of the figure (solid).
-    compare : list of TriaxialCurves
+    compare : list of Curve or TriaxialCurves
         Runs drawn dashed for comparison (the other pressure); ``compare_label`` names them.
     lims : tuple, optional
         ``(xmax, ymin, ymax)`` shared with the other partition figures (:func:`limits`).
@@ -76,17 +163,13 @@ def make_figure(curves, title=None, mark_yield=True, compare=(), compare_label=N
     """
     if not curves:
         raise MissingInput("no triaxial run to plot")
+    curves, compare = [Curve.of(c) for c in curves], [Curve.of(c) for c in compare]
     fig, ax = style.figure()
     for i, c in enumerate(curves):
         _draw(ax, c, i, "-", 0.8 if len(curves) > 1 else 1.0, 1.0 if i == 0 else 0.6, "", i == 0)
-        if mark_yield and c.q_T is not None:
-            try:
-                r = detect_plateau(c.eps_q, c.q_T)
-                ln = ax.axvline(r.strain, color="0.5", ls=":", lw=0.8,
-                                label=r"$q_T$ plateau onset" if i == 0 else None)
-                ln.set_gid(f"onset:{i}")
-            except PlateauNotReached:
-                pass
+        if mark_yield and np.isfinite(c.onset):
+            ln = ax.axvline(c.onset, color="0.5", ls=":", lw=0.8, label=r"$q_T$ plateau onset" if i == 0 else None)
+            ln.set_gid(f"onset:{i}")
     for i, c in enumerate(compare):
         _draw(ax, c, i, "--", 0.6, 0.7, "compare_", False)
     if compare:
@@ -107,11 +190,28 @@ def make_figure(curves, title=None, mark_yield=True, compare=(), compare_label=N
 
 def select_runs(packing, P_pa, products=None, root="runs", loaded=None):
     """Curves of the triaxial runs of a packing at confining pressure P [Pa]
-    (``loaded``: curves already read, instead of ``products``)."""
+    (``loaded``: curves already read, TriaxialCurves or Curves, instead of ``products``)."""
     if loaded is None:
         paths = list(products) if products else find_triaxial(root)
         loaded = [load_triaxial(p) for p in paths]
+    if loaded and all(isinstance(c, Curve) for c in loaded):
+        return [c for c in loaded if c.packing == packing and np.isclose(c.P, P_pa, rtol=1e-6)]
     return select(loaded, packing=packing, P=P_pa)
+
+
+def paper_curves(loaded):
+    """The Curves Figs. 5–7 draw (their packing at their pressure and at the compared one) of
+    ``loaded``, of the default preparation where runs of several exist: what the table holds."""
+    from postprocess.units import from_kPa
+    out = []
+    for pk, P in sorted(set(PAPER_FIGURES.values())):
+        for PP in (P, COMPARE_P_KPA.get(P)):
+            if PP is not None:
+                out += [Curve.of(c) for c in select_runs(pk, from_kPa(PP), loaded=loaded)]
+    out = list({(c.packing, c.P, c.model, c.N, c.compaction_end, c.seed): c for c in out}.values())
+    if len({c.compaction_end for c in out}) > 1 and any(c.compaction_end == DEFAULT_PREPARATION for c in out):
+        out = [c for c in out if c.compaction_end == DEFAULT_PREPARATION]
+    return sorted(out, key=lambda c: (c.packing, c.P, c.model, c.N, c.compaction_end, c.seed))
 
 
 def figure_main(name, packing, P_kpa, argv=None, doc=None):
@@ -120,16 +220,24 @@ def figure_main(name, packing, P_kpa, argv=None, doc=None):
     ap.add_argument("products", nargs="*", help="triaxial products (default: runs/**/triax_P*.h5)")
     ap.add_argument("--packing", default=packing, help=f"packing (default {packing})")
     ap.add_argument("--P", type=float, default=P_kpa, help=f"confining pressure [kPa] (default {P_kpa:g})")
+    ap.add_argument("--tables", help=f"draw from TABLES/{TABLE} instead of the runs (make figures)")
     ns = ap.parse_args(argv)
 
-    return run_main(name, lambda ns: paper_figure(ns.packing, ns.P, ns.products or None), ns)
+    def build(ns):
+        loaded = read_table(os.path.join(ns.tables, TABLE)) if ns.tables else None
+        return paper_figure(ns.packing, ns.P, ns.products or None, loaded=loaded)
+    return run_main(name, build, ns)
 
 
-def paper_figure(packing, P_kpa, products=None, root="runs"):
+def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     """The partition figure of a packing at P [kPa] from ``products`` (default: every triaxial
-    product under ``root``), on the axes shared by Figs. 5–7, with the other pressure dashed."""
+    product under ``root``; ``loaded``: Curves of a table instead), on the axes shared by
+    Figs. 5–7, with the other pressure dashed."""
     from postprocess.units import from_kPa
-    loaded = [load_triaxial(p) for p in (list(products) if products else find_triaxial(root))]
+    if loaded is None:
+        loaded = [load_triaxial(p) for p in (list(products) if products else find_triaxial(root))]
+    paper = (packing, float(P_kpa)) in PAPER_FIGURES.values()
+    loaded = paper_curves(loaded) if paper else [Curve.of(c) for c in loaded]
     curves = select_runs(packing, from_kPa(P_kpa), loaded=loaded)
     if not curves:
         raise MissingInput(f"no triaxial product with packing={packing} and P={P_kpa:g} kPa "

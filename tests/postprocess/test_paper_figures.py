@@ -95,7 +95,8 @@ def test_fig8_points_fits_residuals(lab):
         px, qy = L[f"points:{packing}"]
         np.testing.assert_allclose(px, kPa(pts["p_Pa"][sel]))
         np.testing.assert_allclose(qy, kPa(pts["q_Pa"][sel]))
-        np.testing.assert_allclose(qy / px, M, rtol=0.03)
+        # q/p at the q_T plateau onset (the detector estimates the 2 % settling strain of q_T)
+        np.testing.assert_allclose(qy / px, M, rtol=0.05)
         fx, fy = L[f"fit_origin:{packing}"]
         slope = np.polyfit(fx, fy, 1)
         assert slope[0] == pytest.approx(M, rel=0.03) and abs(slope[1]) < 1e-9
@@ -107,12 +108,13 @@ def test_fig8_points_fits_residuals(lab):
 
 
 def test_fig_dem_vs_emt(lab):
+    from postprocess import dem_vs_emt
     tables, _ = loci.read_hdf5(lab["loci"])
-    curves = [load_triaxial(p) for p in loci.find_triaxial(str(lab["runs"]))]
-    s = fig_dem_vs_emt.measured_structure(curves)
-    assert s["aniso"]["eps"] == pytest.approx(0.05) and s["iso"]["eps"] == pytest.approx(0.002)
+    t = dem_vs_emt.build(tables)
+    s = {k[0]: v for k, v in fig_dem_vs_emt.structure(t).items()}
+    assert s["aniso"]["eps"] == pytest.approx(0.05, abs=1e-12) and s["iso"]["eps"] == pytest.approx(0.002, abs=1e-12)
     assert s["aniso"]["k"] == pytest.approx(5.0) and s["aniso"]["phi"] == pytest.approx(0.64)
-    fig = fig_dem_vs_emt.make_figure(tables, s)
+    fig = fig_dem_vs_emt.make_figure(t)
     L = lines_by_gid(fig)
     for packing in ("aniso", "iso"):
         px, qy = L[f"emt:{packing}"]
@@ -121,6 +123,15 @@ def test_fig_dem_vs_emt(lab):
         assert used["eps"] == pytest.approx(s[packing]["eps"])
         dx, _ = L[f"dem:{packing}"]
         np.testing.assert_allclose(np.sort(dx), np.sort(kPa(tables["points"]["p_Pa"][tables["points"]["packing"] == packing])))
+        # (b): each point at its ε, joined to the ε where ω equals its q/p
+        ex, ey = L[f"dem_qp:{packing}"]
+        sel = t["packing"] == packing
+        np.testing.assert_allclose(ex, t["fabric_eps0"][sel])
+        np.testing.assert_allclose(ey, t["q_over_p"][sel])
+        mx, my = L[f"match:{packing}:0"]
+        assert dem_vs_emt.omega(mx[1]) == pytest.approx(my[1], rel=1e-8)
+    ox, oy = L["omega"]
+    assert np.all(np.diff(oy) > 0)       # ω grows with ε between the sliding thresholds
     plt.close("all")
 
 
@@ -260,25 +271,29 @@ def test_partition_figures_share_axes_and_overlay_the_other_pressure(lab):
 
 
 def test_dem_vs_emt_theory_at_three_eps(lab):
+    from postprocess import dem_vs_emt
     from postprocess.table1 import PAPER
     tables, _ = loci.read_hdf5(lab["loci"])
-    curves = [load_triaxial(p) for p in loci.find_triaxial(str(lab["runs"]))]
-    s = fig_dem_vs_emt.measured_structure(curves)
+    t = dem_vs_emt.build(tables)
+    s = {k[0]: v for k, v in fig_dem_vs_emt.structure(t).items()}
     assert s["aniso"]["eps_settled"] == pytest.approx(0.08) and np.isnan(s["iso"]["eps_settled"])
-    fig = fig_dem_vs_emt.make_figure(tables, s)
+    fig = fig_dem_vs_emt.make_figure(t)
     L = lines_by_gid(fig)
     px, qy = L["emt_paper:aniso"]
     np.testing.assert_allclose(qy, kPa(fig_dem_vs_emt.emt_locus(from_kPa(px), PAPER["aniso"]["eps"], 5.0, 0.64)[0]))
     px, qy = L["emt_settled:aniso"]
     np.testing.assert_allclose(qy, kPa(fig_dem_vs_emt.emt_locus(from_kPa(px), 0.08, 5.0, 0.64)[0]))
     assert "emt_settled:iso" not in L and "emt_paper:iso" in L
-    ax = fig.axes[0]
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    ax, axe = fig.axes[:2]
+    labels = [t.get_text() for t in axe.get_legend().get_texts()]
+    for packing in ("anisotropic", "isotropic"):
+        assert any(t.startswith(f"DEM, {packing}") for t in labels), packing
     for kind in ("tested", "settled", "paper"):
         assert any(t.startswith("EMT, anisotropic, " + kind) for t in labels), kind
-    assert style.Q_DEF in ax.get_ylabel()
+    assert style.Q_DEF in ax.get_ylabel() and style.Q_DEF in axe.get_ylabel()
     _no_literal_underscore(fig)
-    _legend_off_axes(fig, ax)
+    _legend_off_axes(fig, ax, axe.get_legend())
+    _legend_off_axes(fig, axe)
     plt.close("all")
 
 
