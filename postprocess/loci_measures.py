@@ -1,0 +1,168 @@
+"""The curvature test of the yield loci under every yield measure a run records.
+
+The paper's yield point is where q_T (the tangential part of the paper's q) becomes constant
+(Sec. IV); :mod:`postprocess.loci` builds its loci. A run also records another measure of
+the same locus, and a conclusion about curvature is only as good as its agreement across
+them:
+
+``plateau``
+    (p, q) at the onset of the q_T plateau (the paper's measure, the default detector of
+    :mod:`postprocess.plateau`), with the detector's within-run errors (onset share included).
+``peak``
+    (p, q) at the peak of the paper's q over every control tick (:mod:`postprocess.peak`): the
+    strength, not the initial yield, but defined without a detector's choice of onset.
+
+The runs table's third measure, (p, q) where the sliding fraction first reaches a fixed
+threshold (:func:`postprocess.plateau.sliding_yield`, 0.1), is not used: after the default
+preparation the fraction at the start of the shear is itself 0.23 at 200 kPa, 0.06 at 800 kPa,
+0.02 at 3000 kPa (falling as the confinement loads the contacts normally), so a fixed threshold
+is crossed at the first record at low P and measures the start state, not a yield.
+
+For each measure the runs table's (p, q) columns are replaced by that measure's and the
+points, fits and curvature tests of :mod:`postprocess.loci` are run unchanged (seed means,
+95 % intervals, weighted power law q = q_ref (p/p_ref)^b and its test of b = 1, the per-seed
+b's). The peak measure carries no within-run error: its points' intervals come
+from the seed scatter alone, and a per-seed fit weights its points equally, its errors scaled
+by the residual scatter (:func:`postprocess.locus_stats.fit_power`, the χ² rule).
+
+``--min-P-kPa`` drops the points below a pressure: the default preparation ends at 200 kPa
+(docs/dem.md), so a test at 100 kPa starts from an unloaded (overconsolidated, OCR 2) state,
+which can raise its yield ratio and fake a curvature.
+
+Output: one LOCI_MEASURES row per (packing …, measure) in ``STEM_measures.csv``
+(:data:`postprocess.schema.LOCI_MEASURES`) and the verdicts in words.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from . import schema
+from . import locus_stats as LS
+from . import loci
+
+#: measure → (p column, q column, p error column or None, q error column or None, description)
+MEASURES = {
+    "plateau": ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa", "onset of the q_T plateau (the paper's yield)"),
+    "peak": ("p_peak_Pa", "q_peak_Pa", None, None, "peak of the paper's q (strength)"),
+}
+#: relative within-run error given to a measure that has none: a floor far below the seed
+#: scatter, so that the seed SD and the fit residuals make the intervals (see module docstring)
+NO_ERROR_FLOOR = 1e-4
+
+
+def measure_rows(rows, measure, min_P_Pa=0.0):
+    """Copies of the LOCI_RUNS ``rows`` with (p, q) and their errors taken from ``measure``.
+
+    A run is ``ok`` for the measure if its (p, q) for it are finite and its P ≥ ``min_P_Pa``;
+    the plateau measure keeps the plateau's status (a not-reached plateau is not a point).
+    """
+    if measure not in MEASURES:
+        raise ValueError(f"measure={measure!r}: allowed {', '.join(MEASURES)}")
+    pc, qc, pe, qe, _ = MEASURES[measure]
+    out = []
+    for r in rows:
+        m = dict(r)
+        p, q = float(r[pc]), float(r[qc])
+        ok = (r["status"] == "ok" or measure != "plateau") and np.isfinite(p) and np.isfinite(q) and q > 0
+        ok = ok and float(r["P_Pa"]) >= min_P_Pa
+        m["status"] = "ok" if ok else "not_used"
+        m["p_Pa"], m["q_Pa"] = p, q
+        m["p_err_Pa"] = float(r[pe]) if pe else NO_ERROR_FLOOR * abs(p)
+        m["q_err_Pa"] = float(r[qe]) if qe else NO_ERROR_FLOOR * abs(q)
+        m["criterion"] = measure
+        out.append(m)
+    return out
+
+
+def summarise(rows, min_P_Pa=0.0):
+    """LOCI_MEASURES rows: per (packing …) and measure, the locus's curvature and slope.
+
+    Parameters
+    ----------
+    rows : list of dict
+        LOCI_RUNS rows (:func:`postprocess.loci.read_csv` ``["runs"]`` as row dicts, or
+        :func:`postprocess.loci.run_row`).
+    min_P_Pa : float
+        Points below this confining pressure are left out [Pa].
+    """
+    out = []
+    for measure, (_, _, _, _, desc) in MEASURES.items():
+        mr = measure_rows(rows, measure, min_P_Pa)
+        points = loci.aggregate(mr)
+        if not points:
+            continue
+        fits, curvature = loci.fit_points(points, mr)
+        origin = {tuple(f[k] for k in loci._FIT_KEYS): f for f in fits if f["fit"] == "origin"}
+        for c in curvature:
+            key = tuple(c[k] for k in loci._FIT_KEYS)
+            pts = sorted((pt for pt in points if tuple(pt[k] for k in loci._FIT_KEYS) == key),
+                         key=lambda pt: pt["P_Pa"])
+            row = {c2.name: np.nan for c2 in schema.LOCI_MEASURES}
+            row.update({k: c[k] for k in loci._FIT_KEYS})
+            row.update(measure=measure, description=desc, n_points=len(pts),
+                       P_min_Pa=pts[0]["P_Pa"], P_max_Pa=pts[-1]["P_Pa"],
+                       seeds_min=min(pt["n_seeds"] for pt in pts), seeds_max=max(pt["n_seeds"] for pt in pts),
+                       q_over_p_low=pts[0]["q_Pa"] / pts[0]["p_Pa"], q_over_p_high=pts[-1]["q_Pa"] / pts[-1]["p_Pa"],
+                       fabric_eps0=c["fabric_eps0"], b=c["b"], b_lo=c["b_lo"], b_hi=c["b_hi"],
+                       b_pvalue=c["b_pvalue"], b_seeds=c["b_seeds"], b_seeds_ci95=c["b_seeds_ci95"],
+                       n_seed_loci=c["n_seed_loci"], curved=c["curved"], verdict=c["verdict"])
+            o = origin.get(key)
+            if o is not None:
+                row.update(M=o["M"], M_lo=o["M_lo"], M_hi=o["M_hi"])
+            out.append(row)
+    return out
+
+
+def format_rows(rows):
+    """The verdicts in words, one line per packing and measure."""
+    lines = []
+    for r in rows:
+        seeds = (f"{r['seeds_min']}" if r["seeds_min"] == r["seeds_max"] else f"{r['seeds_min']}–{r['seeds_max']}")
+        bs = ("" if not np.isfinite(r["b_seeds"]) else
+              f"; per-seed b = {r['b_seeds']:.3f} ± {r['b_seeds_ci95']:.3f} ({r['n_seed_loci']} seeds)")
+        lines.append(f"  {r['packing']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, "
+                     f"{r['measure']}: {r['n_points']} pressures {r['P_min_Pa'] / 1e3:g}–{r['P_max_Pa'] / 1e3:g} kPa, "
+                     f"{seeds} seed(s), ε = {r['fabric_eps0']:.3f}; q/p {r['q_over_p_low']:.3f} → "
+                     f"{r['q_over_p_high']:.3f}; M = {r['M']:.4f} [{r['M_lo']:.4f}, {r['M_hi']:.4f}]; "
+                     f"{r['verdict']}{bs}")
+    return "\n".join(lines)
+
+
+def write_csv(rows, path):
+    """Write LOCI_MEASURES ``rows`` to ``path``, whole or not at all."""
+    return loci.write_csv_table(loci._columns(rows, schema.LOCI_MEASURES), schema.LOCI_MEASURES, path)
+
+
+def _runs_rows(stem):
+    t = loci.read_csv(stem)["runs"]
+    n = len(next(iter(t.values())))
+    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(n)]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.loci_measures", description=__doc__.splitlines()[0])
+    ap.add_argument("--loci", default=loci.DEFAULT_OUT,
+                    help="stem of the loci tables made by `make loci` (reads STEM_runs.csv; default results/loci)")
+    ap.add_argument("--min-P-kPa", type=float, default=0.0,
+                    help="leave out points below this confining pressure [kPa] (default: none)")
+    ap.add_argument("--out", default=None, help="CSV to write (default STEM_measures.csv)")
+    a = ap.parse_args(argv)
+    if not (np.isfinite(a.min_P_kPa) and a.min_P_kPa >= 0):
+        ap.error(f"--min-P-kPa={a.min_P_kPa}: allowed a pressure >= 0 kPa")
+    rows = summarise(_runs_rows(a.loci), a.min_P_kPa * 1e3)
+    if not rows:
+        print(f"loci_measures: no usable run in {a.loci}_runs.csv", file=sys.stderr)
+        return 1
+    path = write_csv(rows, a.out or a.loci + "_measures.csv")
+    print(f"curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
+          f"95 % intervals{'; P ≥ %g kPa' % a.min_P_kPa if a.min_P_kPa else ''}):")
+    print(format_rows(rows))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

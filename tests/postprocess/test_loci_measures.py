@@ -1,0 +1,75 @@
+"""The curvature test under each yield measure (postprocess.loci_measures) on synthetic runs."""
+import numpy as np
+import pytest
+
+from postprocess import loci, schema
+from postprocess import loci_measures as LM
+
+PRESSURES = np.array([100, 200, 400, 800, 1600, 3000, 5000]) * 1e3
+
+
+def runs(b_plateau=1.0, b_peak=0.9, seeds=3, scatter=0.03, low_boost=0.0, rng=None):
+    """LOCI_RUNS rows: q = 0.3 p (p/800 kPa)^(b-1) per measure, a seed factor shared by all
+    pressures, independent noise, and optionally the 100 kPa point raised by ``low_boost``."""
+    rng = rng or np.random.default_rng(1)
+    rows = []
+    for s in range(1, seeds + 1):
+        f_seed = 1 + scatter * rng.standard_normal()
+        for P in PRESSURES:
+            r = loci._blank(schema.LOCI_RUNS)
+            r.update(packing="aniso", P_Pa=P, model="hertz", N=2000, inertial_number=1e-3,
+                     compaction_end="handover", preparation="settle+compress", packing_id="",
+                     rotations="free", boundary="walls", seed=s, status="ok", fabric_eps0=0.04)
+            boost = 1 + (low_boost if P == PRESSURES[0] else 0.0)
+            noise = 1 + 0.01 * rng.standard_normal(2)
+            r.update(p_Pa=P, p_err_Pa=1e-4 * P, q_Pa=0.3 * P * (P / 8e5) ** (b_plateau - 1) * f_seed * noise[0] * boost,
+                     q_err_Pa=0.01 * 0.3 * P)
+            r.update(p_peak_Pa=P, q_peak_Pa=0.35 * P * (P / 8e5) ** (b_peak - 1) * f_seed * noise[1] * boost)
+            rows.append(r)
+    return rows
+
+
+def by_measure(rows):
+    return {r["measure"]: r for r in rows}
+
+
+def test_each_measure_recovers_its_own_curvature():
+    out = by_measure(LM.summarise(runs(b_plateau=1.0, b_peak=0.9)))
+    assert set(out) == {"plateau", "peak"}
+    pl, pk = out["plateau"], out["peak"]
+    assert pl["b_lo"] <= 1.0 <= pl["b_hi"] and pl["curved"] == 0
+    assert pk["b_lo"] <= 0.9 <= pk["b_hi"] and pk["curved"] == 1, pk["verdict"]
+    assert pk["n_points"] == 7 and pk["seeds_min"] == pk["seeds_max"] == 3
+    # the peak measure has no within-run error: its per-seed b's still get an interval
+    assert np.isfinite(pk["b_seeds_ci95"]) and abs(pk["b_seeds"] - 0.9) < pk["b_seeds_ci95"] + 0.02
+
+
+def test_min_pressure_removes_an_overconsolidated_point():
+    rows = runs(b_plateau=1.0, b_peak=1.0, low_boost=0.35)   # the 100 kPa point 35 % high
+    all7 = by_measure(LM.summarise(rows))["peak"]
+    nc = by_measure(LM.summarise(rows, min_P_Pa=200e3))["peak"]
+    assert all7["b"] < nc["b"] - 0.02   # the high low-P point bends the fitted locus
+    assert nc["n_points"] == 6 and nc["P_min_Pa"] == 200e3
+    assert nc["b_lo"] <= 1.0 <= nc["b_hi"]
+
+
+def test_a_plateau_not_reached_is_not_a_point_but_its_peak_is():
+    rows = runs()
+    for r in rows:
+        if r["P_Pa"] == 5000e3:
+            r["status"] = "not_reached"
+    out = by_measure(LM.summarise(rows))
+    assert out["plateau"]["P_max_Pa"] == 3000e3 and out["peak"]["P_max_Pa"] == 5000e3
+
+
+def test_unknown_measure_is_refused():
+    with pytest.raises(ValueError, match="measure='sliding'"):
+        LM.measure_rows(runs(seeds=1), "sliding")
+
+
+def test_csv_round_trip(tmp_path):
+    rows = LM.summarise(runs())
+    path = LM.write_csv(rows, str(tmp_path / "m.csv"))
+    back = loci.read_csv_table(path, schema.LOCI_MEASURES)
+    assert list(back["measure"]) == [r["measure"] for r in rows]
+    assert np.allclose(back["b"], [r["b"] for r in rows])
