@@ -184,7 +184,7 @@ def make_figure(curves, title=None, mark_yield=True, compare=(), compare_label=N
     # below the axes: q_T/p runs low and q/p high, no corner of the panel is free in every run
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=4, fontsize=6, columnspacing=1.0)
     if title:
-        ax.set_title(title)
+        ax.set_title(title, fontsize=7)
     return fig
 
 
@@ -247,7 +247,10 @@ def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     shared = list(curves) + list(compare)
     for pk, P in PAPER_FIGURES.values():
         shared += select_runs(pk, from_kPa(P), loaded=loaded)
-    return make_figure(curves, title=f"{style.packing_style(packing)['label']}, P = {P_kpa:g} kPa",
+    from .fig8 import CONTACT_LAWS
+    runs = ", ".join(sorted({f"N = {c.N}" for c in curves})) + f", {len(curves)} seed{'s' if len(curves) > 1 else ''}, " \
+        + ", ".join(sorted({CONTACT_LAWS.get(c.model, c.model) for c in curves}))
+    return make_figure(curves, title=f"{style.packing_style(packing)['label']}, P = {P_kpa:g} kPa\n{runs}",
                        compare=compare, compare_label=f"dashed: P = {other:g} kPa" if compare else None,
                        lims=limits(shared))
 
