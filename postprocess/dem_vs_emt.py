@@ -39,8 +39,7 @@ P1_IMPOSED = 1e6
 #: the key columns of a locus (as the fits), then the pressure
 KEYS = tuple(c.name for c in schema.LOCI_FITS[:[c.name for c in schema.LOCI_FITS].index("fit")])
 #: columns copied from the loci points table
-FROM_POINTS = ("P_Pa", "n_seeds", "ci_source", "p_Pa", "p_ci95_Pa", "q_Pa", "q_ci95_Pa", "q_over_p",
-               "q_over_p_ci95", "fabric_eps0", "fabric_eps0_err")
+FROM_POINTS = schema.DEM_VS_EMT_FROM_POINTS
 
 
 def settled_eps(path):

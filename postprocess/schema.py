@@ -370,19 +370,13 @@ PARTITION_CURVES = tuple(c for c in _SWEEP if c.name in ("packing", "P_Pa", "mod
            "the same on every row of a run"),
 )
 
-#: the EMT at each locus point's measured state beside the DEM's q/p (postprocess.dem_vs_emt)
-DEM_VS_EMT = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
-    Column("P_Pa", "Pa", "f", "confining pressure of the triaxial tests"),
-    Column("n_seeds", "1", "i", "runs (seeds) averaged"),
-    Column("ci_source", "1", "s", "seeds | within-run: what the 95 % intervals contain (LOCI_POINTS)"),
-    Column("p_Pa", "Pa", "f", "DEM: mean over seeds of p at the q_T plateau onset"),
-    Column("p_ci95_Pa", "Pa", "f", "half-width of its 95 % interval"),
-    Column("q_Pa", "Pa", "f", "DEM: mean over seeds of the paper's q there"),
-    Column("q_ci95_Pa", "Pa", "f", "half-width of its 95 % interval"),
-    Column("q_over_p", "1", "f", "DEM: q_Pa / p_Pa, the initial-yield measure compared with the EMT"),
-    Column("q_over_p_ci95", "1", "f", "half-width of the 95 % interval of the seed mean of q/p"),
-    Column("fabric_eps0", "1", "f", "measured ε at the start of the triaxial test (first record), seed mean"),
-    Column("fabric_eps0_err", "1", "f", "its SD/sqrt(n) (0 for one seed)"),
+#: the loci points' columns the DEM-vs-EMT table repeats (the DEM's side), in its order
+DEM_VS_EMT_FROM_POINTS = ("P_Pa", "n_seeds", "ci_source", "p_Pa", "p_ci95_Pa", "q_Pa", "q_ci95_Pa", "q_over_p",
+                          "q_over_p_ci95", "fabric_eps0", "fabric_eps0_err")
+#: the EMT at each locus point's measured state beside the DEM's q/p (postprocess.dem_vs_emt), keyed as
+#: the fits, then the point's pressure
+DEM_VS_EMT = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + tuple(
+    next(c for c in LOCI_POINTS if c.name == n) for n in DEM_VS_EMT_FROM_POINTS) + (
     Column("coordination0", "1", "f", "measured coordination number k there (first record of coordination), seed mean"),
     Column("solid_fraction0", "1", "f", "measured solid fraction φ there (first record of solid_fraction), seed mean"),
     Column("eps_settled", "1", "f", "ε of the settled heap before compression (last record of settled.h5's "
