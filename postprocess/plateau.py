@@ -782,12 +782,12 @@ def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_l
     method finds an onset d_k; the shape's own 2 % settling index i_s (``tol`` of its rise,
     about ``level``) is the truth they estimate. Then
 
-    * **onset** — the method's onset on the record minus the median offset
-      median(d_k − i_s): where the method lands early or late on records of this shape
-      (MSER truncates inside a slow approach under strong correlation, after it on short
-      records) it is moved by that bias, so that the onset estimates the settling strain.
-      Kept at least ``min_len`` records before the end; not moved on a noise-free record
-      (its onset is already the settling point).
+    * **onset** — where the method lands early on records of this shape (MSER truncates
+      inside a slow approach that is within the noise, under strong correlation), the
+      method's onset on the record is moved later by the median offset median(d_k − i_s),
+      so that it estimates the settling strain. Never moved earlier (a later median offset
+      is left to the onset error), kept at least ``min_len`` records before the end, and
+      not moved on a noise-free record (its onset is already the settling point).
     * **interval and onset error** — the 16th–84th percentiles of the corrected d_k,
       widened to include the onset; the error is the larger of half its width and the rms
       offset of the corrected d_k from i_s (the spread *and* what is left of the bias),
@@ -837,7 +837,11 @@ def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_l
         res.onset_lo, res.onset_hi = float(x[onset] - 0.5 * spacing), float(x[onset] + 0.5 * spacing)
         res.extra["onset_interval_index"] = (onset, onset)
         return onset
-    shift = 0 if res.extra.get("mser_fallback") else int(round(np.median(ons - i_s)))
+    # only later: a method that lands after the shape's settling point is not corrected
+    # earlier (MSER's truncation on a short stationary stretch lands anywhere in its first
+    # half, and the shape's exponential can miss a slow part of the approach the record
+    # still has); that uncertainty is the onset error's instead
+    shift = 0 if res.extra.get("mser_fallback") else min(0, int(round(np.median(ons - i_s))))
     ons = np.clip(ons - shift, 0, n - 1)
     new = int(np.clip(onset - shift, 0, max(0, n - min_len)))
     res.extra.update(onset_detected=int(onset), onset_shift=int(-shift), shape_settling_index=int(i_s))
@@ -852,7 +856,8 @@ def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_l
     errs = np.array([np.mean(_tail_means(shape + noise[k], ons)) for k in ks]) - level
     dev = x[ons] - x[i_s]
     q16, q84 = np.percentile(ons, [16, 84])
-    lo_i, hi_i = min(onset, int(round(q16))), max(onset, int(round(q84)))
+    # the interval holds the onset, where the method lands, and the shape's settling point
+    lo_i, hi_i = min(onset, int(round(q16)), i_s), max(onset, int(round(q84)), i_s)
     res.extra.update(onset_interval_index=(lo_i, hi_i),
                      surrogate_onset_rms=float(np.sqrt(np.mean(dev * dev))),
                      surrogate_value_rms=float(np.sqrt(np.mean(errs * errs))))
