@@ -129,6 +129,21 @@ def test_preparations_are_apart_in_the_graph(in_tmp, tmp_path):
     assert not os.path.exists("runs")
 
 
+def test_the_dense_table_is_the_campaign_apart_from_its_preparation(in_tmp):
+    """dense.table: the campaign's lines (packings, seeds, pressures, N, model, I) with the dense
+    preparation; they share the settled heaps and nothing after them."""
+    tables = os.path.join(ROOT, "yade_scripts", "tables")
+    camp, dense = C.load(os.path.join(tables, "campaign.table")), C.load(os.path.join(tables, "dense.table"))
+    key = lambda L: (L.run.packing, L.run.N, L.run.seed, L.run.model, L.P, L.I)   # noqa: E731
+    assert sorted(map(key, camp.lines.values())) == sorted(map(key, dense.lines.values()))
+    assert {L.run.preparation for L in dense.lines.values()} == {"dense"}
+    by_kind = lambda c, k: {n.product for n in c.nodes.values() if n.kind == k}   # noqa: E731
+    assert by_kind(camp, "settled") == by_kind(dense, "settled")
+    for kind in ("compressed", "triaxial"):
+        assert not by_kind(camp, kind) & by_kind(dense, kind), kind
+    assert len(by_kind(dense, "compressed")) == 6 and len(by_kind(dense, "triaxial")) == 42
+
+
 def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
     """``python -m yade_scripts.batch TABLE`` builds the runner's graph with JOBS=1: each state once,
     no two builds at a time, finished products skipped on a second call."""
