@@ -149,17 +149,28 @@ def table(seeds, slow_seeds, methods):
 
 
 def summary(rows, method=P.DEFAULT_METHOD):
-    """The issue's bar for ``method``: value error, coverage, silent wrong answers."""
+    """The issue's bar for ``method``: value error, coverage of q_T and q/p, silent wrong answers.
+
+    Per kind: every scenario in which ``method`` reported plateaus, ordinary or adversarial
+    (``late``, ``outlier``, ``nonfinite`` have a plateau to find), so the bar is stated
+    for each; the median error is also given over the ordinary scenarios' medians.
+    """
     mine = [r for r in rows if r["method"] == method]
     ordinary = [r for r in mine if not r["adversarial"]]
-    print(f"\n{method} (default): ordinary records — median of the per-scenario median errors "
-          f"{np.median([r['err_median_pct'] for r in ordinary]):.2f} %, largest error "
-          f"{max(r['err_max_pct'] for r in ordinary if r['err_max_pct'] is not None):.2f} %, "
-          f"2-SE coverage {min(r['cover'] for r in ordinary if r['cover'] is not None):.2f}"
-          f"–{max(r['cover'] for r in ordinary if r['cover'] is not None):.2f}; silent wrong answers on "
+    found = [r for r in mine if r["err_max_pct"] is not None]
+    print(f"\n{method} (default), every scenario with plateaus: value error median "
+          f"{min(r['err_median_pct'] for r in found):.2f}–{max(r['err_median_pct'] for r in found):.2f} % "
+          f"(median over the ordinary scenarios {np.median([r['err_median_pct'] for r in ordinary]):.2f} %), "
+          f"max {max(r['err_max_pct'] for r in found):.2f} %; 2-SE coverage of q_T "
+          f"{min(r['cover'] for r in found):.2f}–{max(r['cover'] for r in found):.2f}, of q/p "
+          f"{min(r['qp_cover'] for r in found if r['qp_cover'] is not None):.2f}–"
+          f"{max(r['qp_cover'] for r in found if r['qp_cover'] is not None):.2f}; silent wrong answers on "
           f"adversarial kinds: {sum(r['silent'] for r in mine if r['adversarial'])} of "
           f"{sum(r['records'] for r in mine if r['adversarial'])} records, on ordinary ones "
           f"{sum(r['silent'] for r in ordinary)} of {sum(r['records'] for r in ordinary)}")
+    for r in found:
+        print(f"  {r['scenario']:<27} err med {r['err_median_pct']:.2f} % max {r['err_max_pct']:.2f} %, "
+              f"cov {r['cover']:.2f}, q/p cov {_f(r['qp_cover'], '.2f')}, reached {r['reached']:.2f}")
 
 
 def real_runs(pattern, methods):

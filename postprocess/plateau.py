@@ -8,16 +8,18 @@ Definitions (see ``docs/plateau.md`` for the method comparison behind the defaul
 * **onset** — the first record after which the series stays at its plateau value; on a
   noise-free curve, the *settling strain*: the first strain after which
   ``|f(x) − f_∞| ≤ tol · |f_∞ − f(x_0)|`` for good (tol = 2 % by default). Resolved to
-  one record, with an interval (≈ ±1 SE) from surrogate records of the same shape and
-  noise.
+  one record; surrogate records of the same shape and noise show where the method lands
+  against their shape's settling strain, and an onset that lands early is moved later by
+  that offset; its interval and error include the remaining offset.
 * **plateau value** — the mean of the series from the onset to the end of the record,
-  with a standard error that accounts for autocorrelation through the statistical
-  inefficiency ``g = 1 + 2 Σ_t (1 − t/n) C(t)`` (Chodera et al., JCTC 3, 26 (2007)):
-  ``SE = sqrt(g · var / n)``, combined with the value's sensitivity to the onset and never
-  below the estimator's rms error on the surrogates.
+  averaged over the surrogates' onsets, with a standard error that accounts for
+  autocorrelation through the statistical inefficiency ``g = 1 + 2 Σ_t (1 − t/n) C(t)``
+  (Chodera et al., JCTC 3, 26 (2007)): ``SE = sqrt(g · var / n)``, combined with the
+  value's sensitivity to the onset and never below the estimator's rms error on the
+  surrogates.
 * **(p, q) at the onset** — window means of p and q around the onset; their errors and
-  that of q/p include the slope in strain × the onset's error (q keeps rising after the
-  q_T onset).
+  that of q/p include the slope in strain (with its own error) × the onset's error (q keeps
+  rising after the q_T onset).
 
 Records with non-finite values or an isolated outlier (a spike) in y, p or q are dropped
 first. A record is refused (:class:`PlateauNotReached`, with the cause in ``reason``) when
@@ -80,7 +82,8 @@ class YieldPoint:
     strain : float
         Abscissa at ``index`` (deviatoric strain, dimensionless, or whatever ``x`` was).
     value : float
-        Value of the detected series there: the plateau mean of q_T [Pa] for a plateau,
+        Value of the detected series there: the plateau mean of q_T [Pa] for a plateau
+        (averaged over the onset's uncertainty, ``detect_plateau``),
         the smoothed peak for ``peak``, the sliding fraction for ``sliding``.
     stderr : float
         Standard error of ``value`` [unit of value]: autocorrelation-aware, and for a
@@ -99,7 +102,8 @@ class YieldPoint:
     onset_stderr : float or None
         Standard error of the onset strain (surrogate records, ``detect_plateau``).
     onset_lo, onset_hi : float or None
-        Onset interval (≈ ±1 standard error) in strain.
+        Onset interval in strain: where the method lands on surrogate records (16th–84th
+        percentile), widened to the onset and the surrogates' shape's settling strain.
     q_over_p, q_over_p_stderr : float or None
         q/p at the yield point and its error, window errors of p and q combined with the
         slope d(q/p)/dε × ``onset_stderr`` (q/p still rises after the q_T onset).

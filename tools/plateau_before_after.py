@@ -11,7 +11,9 @@ default glob is the seed-1 runs of ``make paper`` (aniso and iso, N = 2000, hert
 ``.part`` products (still running) are never read.
 
 Per run: onset ε_q [interval], q/p ± error (window errors alone in parentheses for
-"after"), or "not reached" with the reason's first clause. Per packing and detector: the
+"after"), or "not reached" with the reason's first clause; and where the triaxial stage's
+live stop (every 5 records from the 40th, once the record is 0.01 past the onset) would
+have stopped the record with the "after" detector. Per packing and detector: the
 trend d(q/p)/d ln p ± its standard error, a weighted least-squares line through the runs the
 detector reached (weights 1/error²), and q/p from the lowest to the highest pressure.
 """
@@ -75,6 +77,21 @@ def yield_point(mod, c):
     return (r.strain, getattr(r, "onset_lo", None), getattr(r, "onset_hi", None), qp, err, win)
 
 
+def replay_stop(mod, c, first=40, every=5, margin=0.01):
+    """Where the triaxial stage's live stop (checked every ``every`` records from the
+    ``first``, stop once a plateau is found and the record is ``margin`` past its onset)
+    would have stopped this record with ``mod``'s detector: the strain, or None if not
+    within the record."""
+    for cut in range(first, c.eps_q.size + 1, every):
+        try:
+            r = mod.detect_plateau(c.eps_q[:cut], c.q_T[:cut], p=c.p[:cut], q=c.q[:cut])
+        except mod.PlateauNotReached:
+            continue
+        if c.eps_q[cut - 1] >= r.strain + margin:
+            return float(c.eps_q[cut - 1])
+    return None
+
+
 def live(c):
     s = c.summary or {}
     if not s.get("yield_reached") or s.get("yield_q_over_p") is None:
@@ -119,14 +136,16 @@ def main(argv=None):
         c = load_triaxial(path)
         P = float(c.parameters.get("P", np.nan))
         packing = c.parameters.get("packing", "?")
-        rows.append((packing, P, c.eps_q.size, c.eps_q[-1], yield_point(before, c), live(c), yield_point(after, c)))
+        rows.append((packing, P, c.eps_q.size, c.eps_q[-1], yield_point(before, c), live(c), yield_point(after, c),
+                     replay_stop(after, c)))
     rows.sort(key=lambda r: (r[0], r[1]))
     print(f"before = {a.before}:postprocess/plateau.py; live = the product's own stop; after = this tree\n")
     print(f"| packing | P [kPa] | records (to ε_q) | before: onset, q/p ± error | live: onset [interval], q/p ± error "
-          f"| after: onset [interval], q/p ± error (window errors alone) |")
-    print("|---|---|---|---|---|---|")
-    for packing, P, n, last, b, lv, af in rows:
-        print(f"| {packing} | {P / 1e3:.0f} | {n} ({last:.3f}) | {cell(b)} | {cell(lv)} | {cell(af, True)} |")
+          f"| after: onset [interval], q/p ± error (window errors alone) | after: live stop at ε_q |")
+    print("|---|---|---|---|---|---|---|")
+    for packing, P, n, last, b, lv, af, stop in rows:
+        st = f"{stop:.3f}" if stop is not None else "not within the record"
+        print(f"| {packing} | {P / 1e3:.0f} | {n} ({last:.3f}) | {cell(b)} | {cell(lv)} | {cell(af, True)} | {st} |")
     print()
     for packing in sorted({r[0] for r in rows}):
         mine = [r for r in rows if r[0] == packing]
