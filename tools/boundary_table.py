@@ -1,16 +1,26 @@
-"""The periodic cell's yield points against N, as docs/study.md tabulates them.
+"""Yield points against N for both boundaries, as docs/study.md tabulates and charts them.
 
-    PYTHONPATH=. /usr/bin/python3 tools/boundary_table.py [--runs runs] [--P-kPa 800]
+    PYTHONPATH=. /usr/bin/python3 tools/boundary_table.py --runs runs [--runs other_runs ...] \\
+        [--P-kPa 800] [--csv docs/figures/study_boundary.csv] [--figure docs/figures/study_boundary]
 
-For every ``<runs>/<packing>-N<N>-s<seed>-periodic/hertz/triax_P<P>_I1e-3.json``: the q_T
-plateau's q/p and its standard error, the peak q/p of the control ticks, the spheres in the
-cell, the shear's steps and particle-steps, how closely p was held; then per (packing, N) the
-mean over seeds, the seed SD and the error of the mean (SD/√n; for one seed the run's own
-error).
+Reads every ``<runs>/<packing>-N<N>-s<seed>[-periodic]/hertz/triax_P<P>_I1e-3.json`` of every
+``--runs`` folder (a run found in two folders counts once, the first folder's): the boundary
+(``/parameters``), the q_T plateau's q/p and its standard error (the plateau detector,
+docs/plateau.md), the peak q/p of the control ticks and where it lies (``eps_q_peak``; a peak
+at the end of the record is a lower bound), the spheres in the cell, the shear's steps,
+particle-steps and wall seconds, how closely p was held. Then per (boundary, packing, P, N):
+the mean over seeds, the seed SD and the error of the mean, SD/√n (for one seed: its own
+standard error combined with the seed SD at the nearest N with several seeds of the same
+boundary, packing and P), for the plateau q/p and the peak q/p alike; each mean's
+deviation from the largest N's mean with both errors combined, and the smallest N within
+2 % of it. ``--csv`` writes the per-group table, ``--figure`` the chart (PDF and PNG):
+q/p (plateau and peak) against N, and the cost in particle-steps against N. q is the
+paper's q = (σ_xx − σ_zz)/2 throughout.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import glob
 import json
 import math
@@ -19,44 +29,155 @@ import re
 
 import numpy as np
 
-PAT = re.compile(r"(?P<packing>[a-z]+)-N(?P<N>\d+)-s(?P<seed>\d+)-periodic")
+PAT = re.compile(r"(?P<packing>[a-z]+)-N(?P<N>\d+)-s(?P<seed>\d+)(?P<per>-periodic)?")
+#: a peak this close to the last record [deviatoric strain] may not be the peak
+END_TOL = 2e-3
 
 
-def rows(root, P_kPa):
-    out = []
-    for f in sorted(glob.glob(os.path.join(root, "*-periodic", "hertz", f"triax_P{P_kPa:g}_I1e-3.json"))):
-        m = PAT.fullmatch(os.path.basename(os.path.dirname(os.path.dirname(f))))
-        if not m:
-            continue
-        js = json.load(open(f))
-        s, prm = js["summary"], js["parameters"]
-        out.append(dict(packing=m["packing"], N=int(m["N"]), seed=int(m["seed"]), n=int(prm["n_particles"]),
-                        qp=s.get("yield_q_over_p", math.nan), qp_err=s.get("yield_q_over_p_stderr", math.nan),
-                        reached=bool(s.get("yield_reached")), peak=s.get("peak_q_over_p", math.nan),
-                        eq=s.get("yield_eps_q", math.nan), steps=int(s["steps_total"]),
-                        p_max=s["p_dev_max"], p_rms=s["p_dev_rms"], phi=s.get("phi_confined", math.nan)))
+def rows(roots, P_kPa):
+    """One dict per triaxial product at ``P_kPa`` under the ``roots`` folders."""
+    out, seen = [], set()
+    for root in roots:
+        for f in sorted(glob.glob(os.path.join(root, "*", "hertz", f"triax_P{P_kPa:g}_I1e-3.json"))):
+            m = PAT.fullmatch(os.path.basename(os.path.dirname(os.path.dirname(f))))
+            if not m:
+                continue
+            js = json.load(open(f))
+            s, prm = js["summary"], js["parameters"]
+            boundary = prm.get("boundary", "walls")
+            key = (boundary, m["packing"], int(m["N"]), int(m["seed"]))
+            if key in seen or (boundary == "periodic") != bool(m["per"]):
+                continue
+            seen.add(key)
+            n = int(prm["n_particles"])
+            out.append(dict(boundary=boundary, packing=m["packing"], N=int(m["N"]), seed=int(m["seed"]), n=n,
+                            P_kPa=P_kPa, qp=s.get("yield_q_over_p", math.nan),
+                            qp_err=s.get("yield_q_over_p_stderr", math.nan), reached=bool(s.get("yield_reached")),
+                            onset=s.get("yield_eps_q", math.nan), peak=s.get("peak_q_over_p", math.nan),
+                            eq_peak=s.get("eps_q_peak", math.nan), eq_end=s.get("eps_q_final", math.nan),
+                            steps=int(s["steps_total"]), particle_steps=int(s["steps_total"]) * n,
+                            seconds=s.get("shear_seconds_last_run", math.nan), p_max=s["p_dev_max"],
+                            p_rms=s["p_dev_rms"], phi=s.get("phi_confined", math.nan), path=f))
     return out
+
+
+def groups(rs):
+    """Per (boundary, packing, P, N): means, SDs, errors of the mean, cost; deviations from
+    the largest N of the same (boundary, packing, P)."""
+    out = []
+    for key in sorted({(r["boundary"], r["packing"], r["P_kPa"], r["N"]) for r in rs}):
+        g = [r for r in rs if (r["boundary"], r["packing"], r["P_kPa"], r["N"]) == key]
+        row = dict(boundary=key[0], packing=key[1], P_kPa=key[2], N=key[3], seeds=len(g),
+                   n_cell=float(np.mean([r["n"] for r in g])),
+                   particle_steps=float(np.mean([r["particle_steps"] for r in g])),
+                   seconds=float(np.mean([r["seconds"] for r in g])),
+                   peak_at_end=int(sum(r["eq_end"] - r["eq_peak"] < END_TOL for r in g)))
+        for name, own in (("qp", "qp_err"), ("peak", None)):
+            v = np.array([r[name] for r in g])
+            row[name] = float(v.mean())
+            row[f"{name}_sd"] = float(np.std(v, ddof=1)) if len(v) > 1 else math.nan
+            row[f"{name}_err"] = row[f"{name}_sd"] / math.sqrt(len(v)) if len(v) > 1 else math.nan
+            row[f"{name}_own"] = float(g[0][own]) if (own and len(v) == 1) else 0.0
+        out.append(row)
+    for row in out:   # a single seed carries the seed SD of its family's nearest N with several seeds
+        fam = sorted((o for o in out if (o["boundary"], o["packing"], o["P_kPa"]) ==
+                      (row["boundary"], row["packing"], row["P_kPa"]) and o["seeds"] > 1),
+                     key=lambda o: abs(math.log(o["N"] / row["N"])))
+        for name in ("qp", "peak"):
+            if row["seeds"] == 1:
+                sd = fam[0][f"{name}_sd"] if fam else math.nan
+                row[f"{name}_err"] = math.hypot(row[f"{name}_own"], sd)
+    for row in out:
+        ref = max((o for o in out if (o["boundary"], o["packing"], o["P_kPa"]) ==
+                   (row["boundary"], row["packing"], row["P_kPa"])), key=lambda o: o["N"])
+        for name in ("qp", "peak"):
+            dev = row[name] / ref[name] - 1.0
+            err = (0.0 if row is ref else
+                   math.hypot(row[f"{name}_err"] / ref[name], row[name] * ref[f"{name}_err"] / ref[name] ** 2))
+            row[f"{name}_dev"], row[f"{name}_dev_err"], row["ref_N"] = dev, err, ref["N"]
+    return out
+
+
+def smallest_within(gs, name, target=0.02):
+    """Per (boundary, packing, P): the smallest N whose |deviation| + error ≤ ``target`` and
+    every larger N's too (None if only the reference qualifies)."""
+    out = {}
+    for fam in sorted({(g["boundary"], g["packing"], g["P_kPa"]) for g in gs}):
+        f = sorted((g for g in gs if (g["boundary"], g["packing"], g["P_kPa"]) == fam), key=lambda g: g["N"])
+        ok = [abs(g[f"{name}_dev"]) + g[f"{name}_dev_err"] <= target for g in f[:-1]]
+        n = None
+        for i in range(len(ok) - 1, -1, -1):
+            if not ok[i]:
+                break
+            n = f[i]["N"]
+        out[fam] = n
+    return out
+
+
+def figure(gs, base):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.2))
+    style = {"walls": dict(marker="s", ls="-"), "periodic": dict(marker="o", ls="--")}
+    colour = {"aniso": "C0", "iso": "C3"}
+    for fam in sorted({(g["boundary"], g["packing"], g["P_kPa"]) for g in gs}):
+        f = sorted((g for g in gs if (g["boundary"], g["packing"], g["P_kPa"]) == fam), key=lambda g: g["N"])
+        N = np.array([g["N"] for g in f], float)
+        lab = f"{fam[1]}, {fam[0]}, {fam[2]:g} kPa"
+        kw = dict(color=colour.get(fam[1], "k"), alpha=1.0 if fam[2] == 800 else 0.5, capsize=3, **style[fam[0]])
+        ax[0].errorbar(N, [g["qp"] for g in f], yerr=[g["qp_err"] for g in f], label=lab, **kw)
+        ax[1].errorbar(N, [g["peak"] for g in f], yerr=[g["peak_err"] for g in f], label=lab, **kw)
+        ax[2].plot(N, [g["particle_steps"] for g in f], label=lab, color=kw["color"], alpha=kw["alpha"],
+                   **style[fam[0]])
+    for a, t in zip(ax, ("q/p at the q_T plateau (MSER)", "peak q/p", "shear cost [particle-steps]")):
+        a.set_xscale("log")
+        a.set_xlabel("N (spheres of the packing)")
+        a.set_title(t, fontsize=10)
+    ax[0].set_ylabel("q/p, q = (σ_xx − σ_zz)/2")
+    ax[2].set_yscale("log")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    for ext in ("pdf", "png"):
+        fig.savefig(f"{base}.{ext}", dpi=130)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", default="runs")
-    ap.add_argument("--P-kPa", type=float, default=800.0)
+    ap.add_argument("--runs", action="append", default=None, help="run folder (repeatable; default runs)")
+    ap.add_argument("--P-kPa", type=float, action="append", default=None, help="pressure (repeatable; default 800)")
+    ap.add_argument("--csv", help="write the per-(boundary, packing, P, N) table here")
+    ap.add_argument("--figure", help="write the chart here (.pdf and .png)")
     a = ap.parse_args(argv)
-    rs = rows(a.runs, a.P_kPa)
-    print("packing N seed n_cell phi_conf q/p ± err (plateau reached) peak_q/p eps_q_onset steps "
-          "particle_steps p_dev_max p_dev_rms")
+    rs = [r for P in (a.P_kPa or [800.0]) for r in rows(a.runs or ["runs"], P)]
+    print("boundary packing P_kPa N seed n_cell phi_conf q/p ± err (plateau reached) onset peak_q/p eps_q_peak "
+          "eps_q_end steps particle_steps shear_s p_dev_max p_dev_rms")
     for r in rs:
-        print(f"{r['packing']} {r['N']} {r['seed']} {r['n']} {r['phi']:.4f} {r['qp']:.4f} ± {r['qp_err']:.4f} "
-              f"({'yes' if r['reached'] else 'NO'}) {r['peak']:.4f} {r['eq']:.4f} {r['steps']} "
-              f"{r['steps'] * r['n']:.3g} {r['p_max']:.2%} {r['p_rms']:.2%}")
-    print("\npacking N seeds mean_q/p SD err_of_mean mean_peak")
-    for key in sorted({(r["packing"], r["N"]) for r in rs}):
-        g = [r for r in rs if (r["packing"], r["N"]) == key]
-        q = np.array([r["qp"] for r in g])
-        sd = float(np.std(q, ddof=1)) if len(q) > 1 else math.nan
-        err = sd / math.sqrt(len(q)) if len(q) > 1 else g[0]["qp_err"]
-        print(f"{key[0]} {key[1]} {len(q)} {q.mean():.4f} {sd:.4f} {err:.4f} {np.mean([r['peak'] for r in g]):.4f}")
+        print(f"{r['boundary']} {r['packing']} {r['P_kPa']:g} {r['N']} {r['seed']} {r['n']} {r['phi']:.4f} "
+              f"{r['qp']:.4f} ± {r['qp_err']:.4f} ({'yes' if r['reached'] else 'NO'}) {r['onset']:.4f} "
+              f"{r['peak']:.4f} {r['eq_peak']:.4f} {r['eq_end']:.4f} {r['steps']} {r['particle_steps']:.3g} "
+              f"{r['seconds']:.0f} {r['p_max']:.2%} {r['p_rms']:.2%}")
+    gs = groups(rs)
+    print("\nboundary packing P_kPa N seeds n_cell q/p ± err (SD) dev ± err | peak ± err (SD) dev ± err | "
+          "peaks_at_record_end particle_steps shear_s")
+    for g in gs:
+        print(f"{g['boundary']} {g['packing']} {g['P_kPa']:g} {g['N']} {g['seeds']} {g['n_cell']:.0f} "
+              f"{g['qp']:.4f} ± {g['qp_err']:.4f} ({g['qp_sd']:.4f}) {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
+              f"{g['peak']:.4f} ± {g['peak_err']:.4f} ({g['peak_sd']:.4f}) {g['peak_dev']:+.1%} ± "
+              f"{g['peak_dev_err']:.1%} | {g['peak_at_end']} {g['particle_steps']:.3g} {g['seconds']:.0f}")
+    for name in ("qp", "peak"):
+        print(f"\nsmallest N within 2 % (|dev| + err) of the largest N, {name}:")
+        for fam, n in smallest_within(gs, name).items():
+            print(f"  {fam[0]} {fam[1]} {fam[2]:g} kPa: {n if n is not None else 'none below the largest N'}")
+    if a.csv:
+        keys = list(gs[0].keys())
+        with open(a.csv + ".tmp", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys)
+            w.writeheader()
+            w.writerows(gs)
+        os.replace(a.csv + ".tmp", a.csv)
+    if a.figure:
+        figure(gs, a.figure)
     return 0
 
 

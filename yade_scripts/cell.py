@@ -1,4 +1,4 @@
-"""A periodic sample for the cell boundary: packing → periodic cell → frictionless compaction.
+"""A periodic sample for the cell boundary: packing → periodic cell → compaction in the cell.
 
     python -m yade_scripts.cell --packing runs/packings/iso-N1000-s1.h5 --model hertz \\
         --out runs/iso-N1000-s1-periodic/hertz/compressed.h5
@@ -13,20 +13,29 @@ the input of ``python -m yade_scripts.triaxial --boundary periodic``. Protocol (
    lowest centre and ``slab_top`` below the highest (the floor layer and the loose free
    surface go); the slab's height is the cell's z period. Where a sphere near the top then
    overlaps the image of one near the bottom, the upper one is removed; the seam that is
-   left (a slightly looser layer) heals in the frictionless compaction that follows.
-1. *compact* — friction ``mu_compaction`` (0), the cell contracts at one strain rate on the
-   three axes, ε̇_c = I_c sqrt(p_cap/ρ)/d, scaled by ``max(0, 1 − p/p_cap)`` — the walled
-   compression's law (:mod:`yade_scripts.compress`, "compaction") in a cell — until
-   p ≥ (1 − ``servo_tol``) p_cap.
+   left (a slightly looser layer) heals in the compaction that follows.
+1. *compact* — friction ``mu_compaction``, the cell's z axis contracts at
+   ε̇_c = I_c sqrt(p_cap/ρ)/d and x, y at ``lateral_ratio`` × ε̇_c, scaled by
+   ``max(0, 1 − p/p_cap)`` — the walled compression's law (:mod:`yade_scripts.compress`,
+   "compaction") in a cell — until p ≥ (1 − ``servo_tol``) p_cap.
 2. *hold* — each axis stress-controlled at p_cap (the cell servo,
-   :class:`yade_scripts.boundary.PeriodicCell`), still frictionless, until the unbalanced
-   force is below ``ub_tol`` and every normal stress within ``servo_tol`` of p_cap (at
-   least ``hold_min_steps``, at most ``hold_max_steps``).
+   :class:`yade_scripts.boundary.PeriodicCell`), friction still ``mu_compaction``, until the
+   unbalanced force is below ``ub_tol`` and every normal stress within ``servo_tol`` of p_cap
+   (at least ``hold_min_steps``, at most ``hold_max_steps``).
 3. friction restored to the material's μ, a last record, the checkpoint, the product.
 
-The compaction target is thus the stress p_cap = 50 kPa of a frictionless assembly in
-equilibrium (the walled chain's p_cap and μ_c), not a solid fraction: without a wall layer
-the frictionless spheres jam near random close packing, φ ≈ 0.64.
+The compaction target is the stress p_cap = 50 kPa in equilibrium, not a solid fraction; the
+friction and the strain path set the state (docs/study.md, "Matched states"). Defaults, per
+sample (:data:`ROUTES`):
+
+* a slab (the Powell deposit's bulk): μ_c = 0.1, z alone (``lateral_ratio`` = 0, the
+  deposit loaded along gravity's axis at constant lateral size). At 800 kPa this gives the
+  walled hand-over's bulk: φ 0.613 against φ_bulk 0.617, ε 0.030 against ε_bulk 0.046 (N =
+  1000 slab against the N = 2000 box, seed 1). Frictionless and isotropic instead (μ_c = 0,
+  ratio 1: the state of the walled ``dense`` preparation, φ ≈ 0.64, ε ≈ 0) is
+  ``--mu-compaction 0 --lateral-ratio 1``;
+* a cube (Jodrey–Tory, isotropic by construction): frictionless and isotropic; it jams near
+  random close packing, φ ≈ 0.646, the walled iso hand-over's φ_bulk 0.639.
 """
 from __future__ import annotations
 
@@ -47,6 +56,13 @@ from postprocess import units
 from yade_scripts import models
 from yade_scripts import params as PRM
 from yade_scripts.stage import Instability, Phase, RunControl, Stage, exit_status, input_checkpoint
+
+
+#: the compaction per sample (:class:`CellConfig`, None = these): a Powell slab is compacted
+#: with friction along z alone, to the walled hand-over's bulk φ and ε; a Jodrey–Tory cube
+#: frictionless and isotropically, to the walled iso bulk's φ (docs/study.md, "Matched states")
+ROUTES = {"slab": {"mu_compaction": 0.1, "lateral_ratio": 0.0},
+          "cube": {"mu_compaction": 0.0, "lateral_ratio": 1.0}}
 
 
 def periodic_sample(centres, radius, edges, periodic, slab_floor=1.0, slab_top=1.0, period=None):
@@ -137,8 +153,9 @@ class CellConfig:
         Contact model (:mod:`yade_scripts.models`).
     p_cap : float
         Compaction stress [Pa].
-    mu_compaction : float
-        Friction during compaction (restored to the material's afterwards).
+    mu_compaction : float, optional
+        Friction during compaction (restored to the material's afterwards); None: the
+        sample's default (:data:`ROUTES`).
     inertial_number : float
         Sets ε̇_c = I sqrt(p_cap/ρ)/d.
     dt_safety, damping : float
@@ -152,13 +169,17 @@ class CellConfig:
         Bulk slab of a packing with a floor [mean diameters] (:func:`periodic_sample`).
     ke_max : float
         Kinetic energy that stops the run, in units of max(p, p_cap) V.
+    lateral_ratio : float, optional
+        Compaction strain rate of x and y relative to z's (1: isotropic; 0: z alone, at
+        constant lateral size, as a deposit is loaded by its weight — the contacts turn
+        towards z); None: the sample's default (:data:`ROUTES`).
     """
 
     packing: str
     out: str
     model: str = models.DEFAULT
     p_cap: float = 50e3
-    mu_compaction: float = 0.0
+    mu_compaction: float | None = None
     inertial_number: float = 1e-3
     dt_safety: float = 0.5
     damping: float = 0.2
@@ -172,13 +193,17 @@ class CellConfig:
     slab_floor: float = 1.0
     slab_top: float = 1.0
     ke_max: float = 0.05
+    lateral_ratio: float | None = None
 
     def validate(self):
-        PRM.validate_compress(0.64, self.mu_compaction, self.inertial_number, self.model, self.dt_safety,
+        PRM.validate_compress(0.64, self.mu_compaction or 0.0, self.inertial_number, self.model, self.dt_safety,
                               self.p_cap, "servo")
         for name, v in (("slab_floor", self.slab_floor), ("slab_top", self.slab_top)):
             if not 0.0 <= v <= 5.0:
                 raise PRM.ParameterError(f"{name}={v!r}: allowed 0 ≤ {name} ≤ 5 mean diameters")
+        if self.lateral_ratio is not None and not 0.0 <= self.lateral_ratio <= 1.0:
+            raise PRM.ParameterError(f"lateral_ratio={self.lateral_ratio!r}: allowed 0 ≤ lateral_ratio ≤ 1 "
+                                     f"(x, y compaction rate relative to z's)")
         return self
 
 
@@ -197,7 +222,8 @@ class Compact(Phase):
         obs = st.monitor()
         p = obs["mean_pressure"]
         rate = st.meta["rate"] * min(1.0, max(0.0, 1.0 - p / cfg.p_cap))
-        st.cell.drive(self.O, (False, False, False), (-rate, -rate, -rate))
+        lat = -rate * st.meta["lateral_ratio"]
+        st.cell.drive(self.O, (False, False, False), (lat, lat, -rate))
         if self.O.iter - st.last_record_iter >= cfg.record_steps:
             st.record()
         if p >= (1.0 - cfg.servo_tol) * cfg.p_cap:
@@ -254,7 +280,7 @@ class Hold(Phase):
 
 
 class CellStage(Stage):
-    """Packing → periodic sample → frictionless compaction in the cell (module docstring)."""
+    """Packing → periodic sample → compaction in the cell (module docstring)."""
 
     kind = "compress"
     phases = (Compact.name, Hold.name)
@@ -289,11 +315,16 @@ class CellStage(Stage):
         d = 2.0 * float(spheres.radius.mean())
         rho = float(np.sum(spheres.mass) / spheres.volume)
         rate = cfg.inertial_number * math.sqrt(cfg.p_cap / rho) / d
+        route = ROUTES["slab" if smp["slab"] is not None else "cube"]
+        mu_c = route["mu_compaction"] if cfg.mu_compaction is None else cfg.mu_compaction
+        ratio = route["lateral_ratio"] if cfg.lateral_ratio is None else cfg.lateral_ratio
+        self.meta.update(mu_compaction=mu_c, lateral_ratio=ratio)
         self.meta.update(L0=L0.tolist(), mu=models.sphere_friction(O), rate=rate)
         pp = pk["parameters"]
         prm = {"model": cfg.model, "preparation": "cell-compaction", "boundary": "periodic",
-               "mu": self.meta["mu"], "mu_compaction": cfg.mu_compaction, "p_cap": cfg.p_cap,
+               "mu": self.meta["mu"], "mu_compaction": mu_c, "p_cap": cfg.p_cap,
                "inertial_number_compaction": cfg.inertial_number, "strain_rate": rate,
+               "lateral_ratio": ratio,
                "dt_safety": cfg.dt_safety, "damping": cfg.damping, "ub_tol": cfg.ub_tol, "servo_tol": cfg.servo_tol,
                "compaction_end": "servo", "gravity": 0.0, "input": os.path.abspath(cfg.packing),
                "yade_version": yade_version(), "n_particles": len(spheres.ids),
@@ -311,14 +342,14 @@ class CellStage(Stage):
         from yade_scripts.observe import Spheres
         self.cell, self.spheres = PeriodicCell.detect(O), Spheres(O)
         self.L0 = np.asarray(self.meta["L0"], float)
-        self.mu_now = self.cfg.mu_compaction
+        self.mu_now = self.meta["mu_compaction"]
         if resumed:
             self.cell.after_resume(O)
 
     def begin(self, O):
         self.writer.write_particles(self.spheres.ids, self.spheres.radius)
         self.writer.set_box(periodic=(True, True, True))
-        models.set_friction(self.cfg.mu_compaction)
+        models.set_friction(self.meta["mu_compaction"])
         O.step()   # contacts exist after one step
         self.record()
 
@@ -387,13 +418,17 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="compressed product .h5 (checkpoint .yade.gz beside it)")
     ap.add_argument("--model", default=models.DEFAULT, help=" | ".join(models.NAMES))
     ap.add_argument("--p-cap-kPa", type=float, default=50.0, help="compaction stress [kPa]")
-    ap.add_argument("--mu-compaction", type=float, default=0.0, help="friction during compaction (default 0)")
+    ap.add_argument("--mu-compaction", type=float, default=None,
+                    help="friction during compaction (default: 0.1 for a slab, 0 for a cube)")
     ap.add_argument("--slab-floor", type=float, default=1.0)
     ap.add_argument("--slab-top", type=float, default=1.0)
+    ap.add_argument("--lateral-ratio", type=float, default=None,
+                    help="x, y compaction rate relative to z's (default: 0 for a slab, 1 for a cube)")
     ap.add_argument("--progress-seconds", type=float, default=10.0)
     a = ap.parse_args(argv)
     return exit_status("cell", lambda: run_cell(a.packing, a.out, model=a.model, p_cap=units.from_kPa(a.p_cap_kPa),
                                                 slab_floor=a.slab_floor, slab_top=a.slab_top, mu_compaction=a.mu_compaction,
+                                                lateral_ratio=a.lateral_ratio,
                                                 progress_seconds=a.progress_seconds))
 
 

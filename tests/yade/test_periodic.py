@@ -148,3 +148,15 @@ def test_walled_scene_refused_as_periodic(compressed, tmp_path):
     assert r.returncode == 2, r.stderr
     assert "BOUNDARY=periodic" in r.stderr and "does not have that boundary" in r.stderr
     assert not out.exists()
+
+
+def test_bad_lateral_ratio_refused_before_any_work(tmp_path):
+    """The cell compaction's x, y rate relative to z's is a fraction in [0, 1]; outside it the
+    configuration is refused, naming lateral_ratio and its range, before any file is made."""
+    from yade_scripts.cell import CellConfig
+    for bad in (-0.1, 1.5):
+        cfg = CellConfig(str(tmp_path / "none.h5"), str(tmp_path / "c.h5"), lateral_ratio=bad)
+        with pytest.raises(PRM.ParameterError, match=r"lateral_ratio=.*allowed 0 ≤ lateral_ratio ≤ 1"):
+            cfg.validate()
+    CellConfig(str(tmp_path / "none.h5"), str(tmp_path / "c.h5"), lateral_ratio=0.0).validate()
+    assert not os.listdir(tmp_path)
