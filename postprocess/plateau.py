@@ -802,7 +802,9 @@ def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_l
       excursion of the noise leaves a low mean). Its error is the larger of the segment
       mean's error combined with half the change of the mean across the interval and the
       rms error of the same estimator on the surrogates about ``level`` (the estimator's
-      bias and scatter on a record of this shape).
+      bias and scatter on a record of this shape). Where the surrogates' mean error (the
+      bias) exceeds 3 standard errors of itself, it is subtracted from the value
+      (``extra["value_bias_corrected"]``); the error stays the rms, bias included.
 
     Returns
     -------
@@ -858,6 +860,13 @@ def _onset_interval(res, x, y, onset, n_boot, onset_of, shape, level, tol, min_l
         res.g, res.n_eff = float(g), float(seg.size / g)
     res.value = float(np.mean(_tail_means(y, ons)))
     errs = np.array([np.mean(_tail_means(shape + noise[k], ons)) for k in ks]) - level
+    # parametric-bootstrap bias correction, where the surrogates show a bias beyond their own
+    # scatter (3 SE of their mean): the mean from the settling strain keeps the last 2 % of a
+    # slow approach. The error keeps the rms (the bias included): the shape is an estimate
+    bias, bias_se = float(np.mean(errs)), float(np.std(errs, ddof=1)) / np.sqrt(errs.size)
+    if abs(bias) > 3.0 * bias_se:
+        res.value -= bias
+        res.extra["value_bias_corrected"] = bias
     dev = x[ons] - x[i_s]
     q16, q84 = np.percentile(ons, [16, 84])
     # the interval holds the onset, where the method lands, and the shape's settling point

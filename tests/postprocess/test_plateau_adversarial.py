@@ -214,8 +214,9 @@ def test_late_plateau_value_within_3_percent_and_its_error_covers_it():
     # settling at 70-75 % of the record: MSER truncates 0.01 before the settling strain (inside
     # the approach, which is within the noise at φ = 0.9), so the plateau mean lay 1-3.6 %
     # low and its 2 SE covered the truth in 0.87 of the records. The onset moved by the
-    # surrogates' median offset from the shape's settling strain, and the surrogates' error
-    # measured about the fitted approach's level (not the shape's last record), fix both
+    # surrogates' median offset from the shape's settling strain, the surrogates' error
+    # measured about the fitted approach's level (not the shape's last record) and their
+    # significant bias subtracted fix both
     errs, cover, onset = [], [], []
     for seed in range(20):
         s = S.adversarial("late", seed)
@@ -227,7 +228,10 @@ def test_late_plateau_value_within_3_percent_and_its_error_covers_it():
         cover.append(abs(r.value - s.plateau) < 2 * r.stderr)
         onset.append(r.strain - s.onset_strain)
     assert len(errs) >= 15
-    assert max(errs) < 0.03  # 2.6 % measured (3.6 % before)
+    assert max(errs) < 0.03  # 2.0 % measured (3.6 % before)
+    # the mean from the settling strain keeps the last 2 % of this slow approach (-1 % on
+    # average): the surrogates' significant bias is subtracted (median 1.14 % without)
+    assert np.median(errs) < 0.01  # 0.56 % measured
     assert np.mean(cover) >= 0.9
     assert abs(np.mean(onset)) < 0.005  # +0.002 measured (-0.008 before)
 
