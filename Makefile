@@ -289,7 +289,7 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
 figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
-	@$(PY) -m postprocess.figures.all --outdir $(FIG_TABLES) --only fig4
+	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
 $(FIG_TABLES)/fig5.pdf $(FIG_TABLES)/fig6.pdf $(FIG_TABLES)/fig7.pdf: $(FIG_TABLES)/fig%.pdf: $(FIG_TABLES)/partition.csv \

@@ -20,8 +20,19 @@ import sys
 #: the figure modules of this package, in paper order (Figs. 1–3, fig1–fig3, come from
 #: `make emt-figures`; Table I from `make table1`)
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
-#: the figures drawn from the tables (``--tables``)
+#: the figures drawn from the tables (``--tables``) that ``--write-tables`` writes; Fig. 4 has a
+#: table of its own (``fig4 --export``), drawn with ``--tables`` when named (``--only fig4``)
 TABLE_FIGURES = ("fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
+#: arguments that make a figure read the runs where its default is another input
+RUNS_ARGS = {"fig4": ["--runs"]}
+
+
+def table_args(name, folder):
+    """Arguments that make figure ``name`` draw from the tables in ``folder``."""
+    if name == "fig4":
+        from . import fig4
+        return ["--table", os.path.join(folder, os.path.basename(fig4.TABLE))]
+    return ["--tables", folder]
 
 
 def write_tables(folder, runs="runs", loci_file=None, log=print):
@@ -63,14 +74,15 @@ def main(argv=None):
         return 0
     names = a.only or (TABLE_FIGURES if a.tables else FIGURES)
     if a.tables:
-        bad = [n for n in names if n not in TABLE_FIGURES]
+        bad = [n for n in names if n not in TABLE_FIGURES + ("fig4",)]
         if bad:
             ap.error(f"--tables draws {', '.join(TABLE_FIGURES)}; not {', '.join(bad)}")
     failed = []
     for name in names:
         mod = importlib.import_module(f"postprocess.figures.{name}")
         try:
-            rc = mod.main(["--out", os.path.join(a.outdir, name)] + (["--tables", a.tables] if a.tables else []))
+            rc = mod.main(["--out", os.path.join(a.outdir, name)]
+                          + (table_args(name, a.tables) if a.tables else RUNS_ARGS.get(name, [])))
         except Exception as e:  # one broken figure must not hide the others
             print(f"{name}: FAILED: {type(e).__name__}: {e}", file=sys.stderr)
             rc = 1
