@@ -5,10 +5,12 @@
 
 Reads every ``<runs>/<packing>-N<N>-s<seed>[-periodic]/hertz/triax_P<P>_I1e-3.json`` of every
 ``--runs`` folder (a run found in two folders counts once, the first folder's): the boundary
-(``/parameters``), the q_T plateau's q/p and its standard error (the plateau detector,
+(``/parameters``) and the preparation of its compressed state (walled: handover, dense, ...;
+cell: its compaction friction and lateral ratio — runs of different preparations are never
+averaged), the q_T plateau's q/p and its standard error (the plateau detector,
 docs/plateau.md), the peak q/p of the control ticks and where it lies (``eps_q_peak``; a peak
 at the end of the record is a lower bound), the spheres in the cell, the shear's steps,
-particle-steps and wall seconds, how closely p was held. Then per (boundary, packing, P, N):
+particle-steps and wall seconds, how closely p was held. Then per (boundary, preparation, packing, P, N):
 the mean over seeds, the seed SD and the error of the mean, SD/√n (for one seed: its own
 standard error combined with the seed SD at the nearest N with several seeds of the same
 boundary, packing and P), for the plateau q/p and the peak q/p alike; each mean's
@@ -27,11 +29,35 @@ import math
 import os
 import re
 
+import h5py
 import numpy as np
 
 PAT = re.compile(r"(?P<packing>[a-z]+)-N(?P<N>\d+)-s(?P<seed>\d+)(?P<per>-periodic)?")
+#: a family of groups: one boundary, preparation, packing and pressure
+
+
+def FAM(g):
+    return g["boundary"], g["prep"], g["packing"], g["P_kPa"]
+
+
 #: a peak this close to the last record [deviatoric strain] may not be the peak
 END_TOL = 2e-3
+
+
+def preparation(triax_json):
+    """The preparation of the compressed state a run started from, as a label: the walled
+    chain's ``preparation`` (handover, dense, compaction), or for the cell
+    ``cell mu_c=<μ_c> ratio=<lateral ratio>`` (a product made before the ratio was recorded
+    was compacted isotropically: ratio 1)."""
+    src = str(json.load(open(triax_json))["parameters"].get("input", ""))
+    comp = src[:-len(".yade.gz")] + ".h5" if src.endswith(".yade.gz") else src
+    if not os.path.exists(comp):
+        return "?"
+    with h5py.File(comp, "r") as h:
+        a = h["/parameters"].attrs
+        if str(a.get("boundary", "walls")) != "periodic":
+            return str(a.get("preparation", "?"))
+        return f"cell mu_c={float(a.get('mu_compaction', 0.0)):g} ratio={float(a.get('lateral_ratio', 1.0)):g}"
 
 
 def rows(roots, P_kPa):
@@ -45,12 +71,13 @@ def rows(roots, P_kPa):
             js = json.load(open(f))
             s, prm = js["summary"], js["parameters"]
             boundary = prm.get("boundary", "walls")
-            key = (boundary, m["packing"], int(m["N"]), int(m["seed"]))
+            prep = preparation(f)
+            key = (boundary, prep, m["packing"], int(m["N"]), int(m["seed"]))
             if key in seen or (boundary == "periodic") != bool(m["per"]):
                 continue
             seen.add(key)
             n = int(prm["n_particles"])
-            out.append(dict(boundary=boundary, packing=m["packing"], N=int(m["N"]), seed=int(m["seed"]), n=n,
+            out.append(dict(boundary=boundary, prep=prep, packing=m["packing"], N=int(m["N"]), seed=int(m["seed"]), n=n,
                             P_kPa=P_kPa, qp=s.get("yield_q_over_p", math.nan),
                             qp_err=s.get("yield_q_over_p_stderr", math.nan), reached=bool(s.get("yield_reached")),
                             onset=s.get("yield_eps_q", math.nan), peak=s.get("peak_q_over_p", math.nan),
@@ -65,9 +92,9 @@ def groups(rs):
     """Per (boundary, packing, P, N): means, SDs, errors of the mean, cost; deviations from
     the largest N of the same (boundary, packing, P)."""
     out = []
-    for key in sorted({(r["boundary"], r["packing"], r["P_kPa"], r["N"]) for r in rs}):
-        g = [r for r in rs if (r["boundary"], r["packing"], r["P_kPa"], r["N"]) == key]
-        row = dict(boundary=key[0], packing=key[1], P_kPa=key[2], N=key[3], seeds=len(g),
+    for key in sorted({(r["boundary"], r["prep"], r["packing"], r["P_kPa"], r["N"]) for r in rs}):
+        g = [r for r in rs if (r["boundary"], r["prep"], r["packing"], r["P_kPa"], r["N"]) == key]
+        row = dict(boundary=key[0], prep=key[1], packing=key[2], P_kPa=key[3], N=key[4], seeds=len(g),
                    n_cell=float(np.mean([r["n"] for r in g])),
                    particle_steps=float(np.mean([r["particle_steps"] for r in g])),
                    seconds=float(np.mean([r["seconds"] for r in g])),
@@ -80,16 +107,14 @@ def groups(rs):
             row[f"{name}_own"] = float(g[0][own]) if (own and len(v) == 1) else 0.0
         out.append(row)
     for row in out:   # a single seed carries the seed SD of its family's nearest N with several seeds
-        fam = sorted((o for o in out if (o["boundary"], o["packing"], o["P_kPa"]) ==
-                      (row["boundary"], row["packing"], row["P_kPa"]) and o["seeds"] > 1),
+        fam = sorted((o for o in out if FAM(o) == FAM(row) and o["seeds"] > 1),
                      key=lambda o: abs(math.log(o["N"] / row["N"])))
         for name in ("qp", "peak"):
             if row["seeds"] == 1:
                 sd = fam[0][f"{name}_sd"] if fam else math.nan
                 row[f"{name}_err"] = math.hypot(row[f"{name}_own"], sd)
     for row in out:
-        ref = max((o for o in out if (o["boundary"], o["packing"], o["P_kPa"]) ==
-                   (row["boundary"], row["packing"], row["P_kPa"])), key=lambda o: o["N"])
+        ref = max((o for o in out if FAM(o) == FAM(row)), key=lambda o: o["N"])
         for name in ("qp", "peak"):
             dev = row[name] / ref[name] - 1.0
             err = (0.0 if row is ref else
@@ -102,8 +127,8 @@ def smallest_within(gs, name, target=0.02):
     """Per (boundary, packing, P): the smallest N whose |deviation| + error ≤ ``target`` and
     every larger N's too (None if only the reference qualifies)."""
     out = {}
-    for fam in sorted({(g["boundary"], g["packing"], g["P_kPa"]) for g in gs}):
-        f = sorted((g for g in gs if (g["boundary"], g["packing"], g["P_kPa"]) == fam), key=lambda g: g["N"])
+    for fam in sorted({FAM(g) for g in gs}):
+        f = sorted((g for g in gs if FAM(g) == fam), key=lambda g: g["N"])
         ok = [abs(g[f"{name}_dev"]) + g[f"{name}_dev_err"] <= target for g in f[:-1]]
         n = None
         for i in range(len(ok) - 1, -1, -1):
@@ -118,26 +143,32 @@ def figure(gs, base):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4.2))
+    fig, ax = plt.subplots(1, 3, figsize=(13, 5.0))
     style = {"walls": dict(marker="s", ls="-"), "periodic": dict(marker="o", ls="--")}
-    colour = {"aniso": "C0", "iso": "C3"}
-    for fam in sorted({(g["boundary"], g["packing"], g["P_kPa"]) for g in gs}):
-        f = sorted((g for g in gs if (g["boundary"], g["packing"], g["P_kPa"]) == fam), key=lambda g: g["N"])
+    fams = sorted({FAM(g)[:3] for g in gs})
+    for fam in sorted({FAM(g) for g in gs}):
+        f = sorted((g for g in gs if FAM(g) == fam), key=lambda g: g["N"])
         N = np.array([g["N"] for g in f], float)
-        lab = f"{fam[1]}, {fam[0]}, {fam[2]:g} kPa"
-        kw = dict(color=colour.get(fam[1], "k"), alpha=1.0 if fam[2] == 800 else 0.5, capsize=3, **style[fam[0]])
-        ax[0].errorbar(N, [g["qp"] for g in f], yerr=[g["qp_err"] for g in f], label=lab, **kw)
-        ax[1].errorbar(N, [g["peak"] for g in f], yerr=[g["peak_err"] for g in f], label=lab, **kw)
+        lab = f"{fam[2]}, {fam[0]} ({fam[1]}), {fam[3]:g} kPa"
+        kw = dict(color=f"C{fams.index(fam[:3]) % 10}", alpha=1.0 if fam[3] == 800 else 0.5, capsize=3,
+                  **style[fam[0]])
+        ax[0].errorbar(N, [g["qp"] for g in f], yerr=np.nan_to_num([g["qp_err"] for g in f]), label=lab, **kw)
+        ax[1].errorbar(N, [g["peak"] for g in f], yerr=np.nan_to_num([g["peak_err"] for g in f]), label=lab, **kw)
         ax[2].plot(N, [g["particle_steps"] for g in f], label=lab, color=kw["color"], alpha=kw["alpha"],
                    **style[fam[0]])
     for a, t in zip(ax, ("q/p at the q_T plateau (MSER)", "peak q/p", "shear cost [particle-steps]")):
         a.set_xscale("log")
+        ticks = sorted({g["N"] for g in gs})
+        a.set_xticks(ticks)
+        a.set_xticklabels([str(t) for t in ticks])
+        a.minorticks_off()
         a.set_xlabel("N (spheres of the packing)")
         a.set_title(t, fontsize=10)
     ax[0].set_ylabel("q/p, q = (σ_xx − σ_zz)/2")
     ax[2].set_yscale("log")
-    ax[1].legend(fontsize=7)
-    fig.tight_layout()
+    handles, labels = ax[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     for ext in ("pdf", "png"):
         fig.savefig(f"{base}.{ext}", dpi=130)
 
@@ -150,25 +181,26 @@ def main(argv=None):
     ap.add_argument("--figure", help="write the chart here (.pdf and .png)")
     a = ap.parse_args(argv)
     rs = [r for P in (a.P_kPa or [800.0]) for r in rows(a.runs or ["runs"], P)]
-    print("boundary packing P_kPa N seed n_cell phi_conf q/p ± err (plateau reached) onset peak_q/p eps_q_peak "
+    print("boundary [preparation] packing P_kPa N seed n_cell phi_conf q/p ± err (plateau reached) onset peak_q/p eps_q_peak "
           "eps_q_end steps particle_steps shear_s p_dev_max p_dev_rms")
     for r in rs:
-        print(f"{r['boundary']} {r['packing']} {r['P_kPa']:g} {r['N']} {r['seed']} {r['n']} {r['phi']:.4f} "
+        print(f"{r['boundary']} [{r['prep']}] {r['packing']} {r['P_kPa']:g} {r['N']} {r['seed']} {r['n']} {r['phi']:.4f} "
               f"{r['qp']:.4f} ± {r['qp_err']:.4f} ({'yes' if r['reached'] else 'NO'}) {r['onset']:.4f} "
               f"{r['peak']:.4f} {r['eq_peak']:.4f} {r['eq_end']:.4f} {r['steps']} {r['particle_steps']:.3g} "
               f"{r['seconds']:.0f} {r['p_max']:.2%} {r['p_rms']:.2%}")
     gs = groups(rs)
-    print("\nboundary packing P_kPa N seeds n_cell q/p ± err (SD) dev ± err | peak ± err (SD) dev ± err | "
+    print("\nboundary [preparation] packing P_kPa N seeds n_cell q/p ± err (SD) dev ± err | peak ± err (SD) dev ± err | "
           "peaks_at_record_end particle_steps shear_s")
     for g in gs:
-        print(f"{g['boundary']} {g['packing']} {g['P_kPa']:g} {g['N']} {g['seeds']} {g['n_cell']:.0f} "
+        print(f"{g['boundary']} [{g['prep']}] {g['packing']} {g['P_kPa']:g} {g['N']} {g['seeds']} {g['n_cell']:.0f} "
               f"{g['qp']:.4f} ± {g['qp_err']:.4f} ({g['qp_sd']:.4f}) {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
               f"{g['peak']:.4f} ± {g['peak_err']:.4f} ({g['peak_sd']:.4f}) {g['peak_dev']:+.1%} ± "
               f"{g['peak_dev_err']:.1%} | {g['peak_at_end']} {g['particle_steps']:.3g} {g['seconds']:.0f}")
     for name in ("qp", "peak"):
         print(f"\nsmallest N within 2 % (|dev| + err) of the largest N, {name}:")
         for fam, n in smallest_within(gs, name).items():
-            print(f"  {fam[0]} {fam[1]} {fam[2]:g} kPa: {n if n is not None else 'none below the largest N'}")
+            print(f"  {fam[0]} ({fam[1]}) {fam[2]} {fam[3]:g} kPa: "
+                  f"{n if n is not None else 'none below the largest N'}")
     if a.csv:
         keys = list(gs[0].keys())
         with open(a.csv + ".tmp", "w", newline="") as fh:
