@@ -208,7 +208,7 @@ compress-dense: check-params $(MODEL_DIR)/compressed-dense.h5 ## the dense prepa
 
 ifeq ($(BOUNDARY),periodic)
 # the periodic cell: the packing's periodic sample (a Powell deposit's bulk slab), compacted
-# frictionless in the cell (yade_scripts/cell.py); no settling, no walls
+# in the cell (yade_scripts/cell.py: a slab with friction 0.1 along z, a cube frictionless); no settling, no walls
 $(MODEL_DIR)/compressed.h5: $(PACKING_FILE) yade_scripts/cell.py yade_scripts/boundary.py $(DEM_CORE) | $(SETUP)
 	@mkdir -p $(@D)
 	$(LOCKED) $(PY) -m yade_scripts.cell --packing $< --model $(MODEL) --out $@
