@@ -5,13 +5,18 @@ six frictionless walls, the periodic faces moved out to the outermost spheres), 
 ``g_scale`` × 9.81 m/s² is switched on along −z and the scene runs until it is static:
 
 * **equilibrium**: YADE's ``unbalancedForce()`` (mean resultant force on the spheres /
-  mean contact force) below ``ub_tol`` (default 1e-3: the residual force is 0.1 % of the
-  typical contact force, i.e. well below the force increment of one extra layer of
-  grains at the scale of the box, 1/(H/D) ≈ 4 %), checked every ``record_every`` steps
-  after at least ``min_steps`` steps, **and** the translational kinetic energy below
-  ``ke_tol`` times the potential energy the packing would release by falling one mean
-  diameter (``m g D`` with the gravity acting at the time; default 1e-6), so that a scene whose forces balance while it still
-  moves (a free fall) is not taken as settled;
+  mean contact force) below ``ub_tol`` (default 0.01: the residual force is 1 % of the
+  typical contact force, below the force increment of one extra layer of grains at the
+  scale of the box, 1/(H/D) ≈ 4 %), checked every ``record_every`` steps after at least
+  ``min_steps`` steps, **and** the translational kinetic energy below ``ke_tol`` times the
+  potential energy the packing would release by falling one mean diameter (``m g D`` with
+  the gravity acting at the time; default 1e-4, an rms speed of 1.4 % of √(g D)), so that
+  a scene whose forces balance while it still moves (a free fall) is not taken as settled.
+  The next stage loads the heap under the same gravity (``compress.py``); settling on to
+  ub < 1e-3 and E_kin < 1e-6 m g D (``--ub-tol 1e-3 --ke-tol 1e-6``, the earlier default)
+  costs 1.75x the steps (35 000 instead of 20 000 at N = 2000) for a settled k within
+  0.03 and ε within 0.002, and a compressed state within its seed scatter (docs/packings.md,
+  "Settling");
 * **instability** (stops with a diagnosis, exit status 3, the ``.part`` product kept
   readable): a NaN position, a sphere whose centre leaves the walls' box, or a kinetic
   energy above ``m g_max H`` (more than all the potential energy the box could release);
@@ -28,7 +33,7 @@ the dimensionless local damping is invariant under g → λg, t → t/√λ); wh
 the self-weight overlap, δ/D ∝ (ρ g H / E*)^(2/3), ≈ 1e-4 at λ = 1000 (recorded as
 ``max_overlap_D``), and the self-weight stress on the floor (``self_weight_stress_Pa``,
 ≈ 50 kPa at λ = 1000, N = 2000; the compression stage that follows switches gravity off
-and goes to ≥ 100 kPa). So the packing settles under λ g to equilibrium (≈ 35 000 steps
+and goes to ≥ 100 kPa). So the packing settles under λ g to equilibrium (≈ 20 000 steps
 at N = 2000) and the product is that static state, with the gravity it was reached under
 recorded. It is not unloaded back to 9.81 m/s²: done dynamically that costs more than the
 settling (a 5000-step geometric ramp shook the packing, k 4.70 → 2.9, and 60 000 steps
@@ -69,10 +74,10 @@ from yade_scripts import layout, models
 from yade_scripts.params import ParameterError
 from yade_scripts.stage import Instability, Phase, RunControl, Stage, exit_status
 
-UB_TOL = 1e-3
-KE_TOL = 1e-6
+UB_TOL = 1e-2      # equilibrium criteria (module docstring; measured in docs/packings.md, "Settling")
+KE_TOL = 1e-4
 MIN_STEPS = 2000
-MAX_STEPS = 400_000  # a safety bound: equilibrium comes at ≈ 40 000 steps (module docstring)
+MAX_STEPS = 400_000  # a safety bound: equilibrium comes at ≈ 20 000 steps (module docstring)
 RECORD_EVERY = 500
 DAMPING = 0.2
 G_SCALE = 1000.0    # gravity multiplier while settling (module docstring, docs/packings.md)

@@ -33,8 +33,10 @@ def _packing(path, n=200, seed=1):
 
 
 def _settle(packing, out, *extra):
+    # the strict equilibrium (ub < 1e-3, E_kin < 1e-6 m g D) keeps the run long enough to be
+    # interrupted well past the collapse, where a resume changes little
     return [sys.executable, "-m", "yade_scripts.settle", "--packing", packing, "--out", out,
-            "--record-every", "250", *extra]
+            "--record-every", "250", "--ub-tol", "1e-3", "--ke-tol", "1e-6", *extra]
 
 
 def _interrupt(cmd, ckpt, sig, after_step, timeout=300):
