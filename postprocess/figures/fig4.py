@@ -15,8 +15,12 @@ Inputs, in this order: the compress products named on the command line; else, wi
 ``docs/figures/fig4_data.csv`` (so that ``make figures`` draws the figure without any
 run). The table is written from products with ``--export``::
 
-    python -m postprocess.figures.fig4 [PRODUCTS...] [--runs] [--table CSV] [--export CSV]
+    python -m postprocess.figures.fig4 [PRODUCTS...] [--runs] [--table CSV] [--export CSV] [--summary]
         [--x solid_fraction|solid_fraction_bulk|strain] [--packing aniso|iso|all] [--out figures/fig4]
+
+``--summary`` prints the end values: each compressed state's ε, their mean ± SE per packing and
+N, and the isotropic packing's pooled ε with the 95 % upper bound of |ε_iso|
+(:func:`isotropic_bound`).
 """
 from __future__ import annotations
 
@@ -128,6 +132,74 @@ def read_table(path):
     return out
 
 
+def end_values(series):
+    """The end of each line, grouped: ``{(packing, preparation, N): dict}`` with ``eps`` (the
+    compressed states' ε, one per product), ``mean``, ``se`` (SD/√n; NaN for one product),
+    ``sigma_iid`` (each state's sampling σ of ε for M = k N / 2 contacts with independent
+    isotropic normals, √5 / (2 √M): Var n_z² = 1/5 − 1/9, ε = (15/4)(A_zz − 1/3)), ``phi``,
+    ``phi_bulk``, ``k`` (means)."""
+    groups = {}
+    for d in series:
+        groups.setdefault((d["packing"], d["preparation"], d["N"]), []).append(d)
+    out = {}
+    for key, ds in groups.items():
+        eps = np.array([d["fabric_eps"][-1] for d in ds])
+        k = np.array([np.nan if d["coordination"] is None else d["coordination"][-1] for d in ds])
+        M = 0.5 * k * float(key[2])
+        out[key] = dict(eps=eps, mean=float(eps.mean()),
+                        se=float(eps.std(ddof=1) / np.sqrt(len(eps))) if len(eps) > 1 else float("nan"),
+                        sigma_iid=np.sqrt(5.0) / 2.0 / np.sqrt(M), k=float(np.mean(k)),
+                        phi=float(np.mean([d["solid_fraction"][-1] for d in ds])),
+                        phi_bulk=float(np.mean([np.nan if d["solid_fraction_bulk"] is None
+                                                else d["solid_fraction_bulk"][-1] for d in ds])))
+    return out
+
+
+def isotropic_bound(series, preparation="handover", z95=1.959964):
+    """How far from 0 the isotropic packing's ε can be, from all its compressed states (every N).
+
+    The isotropic preparation has no preferred axis (no gravity, six walls driven alike), so
+    its expected ε is 0 and each state's ε is sampling noise. Pooled estimate: the
+    inverse-variance mean of the states' ε with their i.i.d. σ (:func:`end_values`), its
+    standard error scaled up by √(χ²/dof) when the states scatter more than σ says; the 95 %
+    upper bound of |E ε_iso| is |mean| + 1.96 SE.
+
+    Returns
+    -------
+    dict
+        ``n``, ``mean``, ``se``, ``chi2_dof``, ``upper95``.
+    """
+    eps, sig = [], []
+    for (pk, prep, _), v in end_values(series).items():
+        if pk == "iso" and prep == preparation:
+            eps += list(v["eps"])
+            sig += list(v["sigma_iid"])
+    if not eps:
+        raise MissingInput(f"no isotropic {preparation} state")
+    eps, w = np.array(eps), 1.0 / np.array(sig) ** 2
+    m = float(np.sum(w * eps) / np.sum(w))
+    chi2 = float(np.sum(w * (eps - m) ** 2) / max(1, len(eps) - 1))
+    se = float(np.sqrt(1.0 / np.sum(w)) * np.sqrt(max(1.0, chi2)))
+    return dict(n=len(eps), mean=m, se=se, chi2_dof=chi2, upper95=abs(m) + z95 * se)
+
+
+def summary_lines(series):
+    """Text: ε at the end per group (each state, mean ± SE) and the isotropic bound."""
+    lines = []
+    for (pk, prep, n), v in sorted(end_values(series).items()):
+        lines.append(f"{pk:5s} {prep:9s} N = {n:>5s}: ε = {v['mean']:+.4f} ± {v['se']:.4f} (n = {len(v['eps'])}: "
+                     f"{', '.join(f'{e:+.4f}' for e in v['eps'])}; sampling σ per state {np.mean(v['sigma_iid']):.4f}), "
+                     f"φ_box {v['phi']:.4f}, φ_bulk {v['phi_bulk']:.4f}, k {v['k']:.2f}")
+    try:
+        b = isotropic_bound(series)
+    except MissingInput:
+        return lines
+    lines.append(f"isotropic, all N pooled: ε = {b['mean']:+.4f} ± {b['se']:.4f} (n = {b['n']}, χ²/dof = "
+                 f"{b['chi2_dof']:.2f}); 95 % upper bound of |ε_iso| {b['upper95']:.4f}, ten times it "
+                 f"{10 * b['upper95']:.3f}")
+    return lines
+
+
 def make_figure(series, x="solid_fraction"):
     """ε (left) and k (right) against φ (or ε_v); returns the figure.
 
@@ -183,6 +255,8 @@ def main(argv=None):
     ap.add_argument("--export", metavar="CSV", help="write the products' series as the figure's table, then draw")
     ap.add_argument("--x", choices=X_CHOICES, default="solid_fraction")
     ap.add_argument("--packing", default="all", help="packing shown: aniso | iso | all (default: both)")
+    ap.add_argument("--summary", action="store_true",
+                    help="print the end values (ε per state, mean ± SE per packing and N) and the isotropic bound")
     ns = ap.parse_args(argv)
 
     def build(ns):
@@ -202,6 +276,8 @@ def main(argv=None):
             data = [d for d in data if d["packing"] == ns.packing]
         if not data:
             raise MissingInput(f"no series of packing {ns.packing!r}")
+        if ns.summary:
+            print("\n".join(summary_lines(data)))
         return make_figure(data, ns.x)
     return run_main("fig4", build, ns)
 

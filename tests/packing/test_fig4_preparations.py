@@ -101,3 +101,35 @@ def test_fig4_main_draws_the_committed_table_without_runs(tmp_path, monkeypatch)
         f.write("product,packing\nx,aniso\n")
     with pytest.raises(ValueError, match="columns"):
         fig4.read_table(csv)
+
+
+def _end_state(packing, N, seed, eps, k):
+    return {"packing": packing, "preparation": "handover", "N": str(N), "seed": str(seed),
+            "fabric_eps": np.array([0.1, eps]), "coordination": np.array([4.0, k]),
+            "solid_fraction": np.array([0.55, 0.566]), "solid_fraction_bulk": np.array([0.61, 0.615]),
+            "strain": None, "step": np.array([0, 1]), "path": f"{packing}{N}s{seed}", "label": ""}
+
+
+def test_end_values_and_the_isotropic_bound():
+    # k = 5, N = 2000: M = 5000 contacts, σ = √5 / (2 √5000) = 1/(2 √1000)
+    s = [_end_state("iso", 2000, i, e, 5.0) for i, e in enumerate((0.01, -0.01, 0.0))]
+    s += [_end_state("aniso", 2000, i, e, 4.5) for i, e in enumerate((0.03, 0.04, 0.05))]
+    v = fig4.end_values(s)
+    a = v[("aniso", "handover", "2000")]
+    assert a["mean"] == pytest.approx(0.04) and a["se"] == pytest.approx(0.01 / np.sqrt(3))
+    sig = 1 / (2 * np.sqrt(1000))
+    assert v[("iso", "handover", "2000")]["sigma_iid"] == pytest.approx([sig] * 3)
+    b = fig4.isotropic_bound(s)
+    # equal σ: the plain mean; scatter (SD 0.01) below σ = 0.0158, so no inflation: SE = σ/√3
+    assert b["n"] == 3 and b["mean"] == pytest.approx(0.0, abs=1e-12)
+    assert b["chi2_dof"] == pytest.approx(1e-4 / sig ** 2)
+    assert b["se"] == pytest.approx(sig / np.sqrt(3)) and b["upper95"] == pytest.approx(1.959964 * sig / np.sqrt(3))
+    # a larger state (4x the contacts, half the σ) weighs 4x; states that scatter more than σ inflate the SE
+    s2 = [_end_state("iso", 2000, 1, 0.05, 5.0), _end_state("iso", 8000, 1, -0.05, 5.0)]
+    b2 = fig4.isotropic_bound(s2)
+    assert b2["mean"] == pytest.approx((0.05 - 4 * 0.05) / 5)
+    assert b2["chi2_dof"] > 1 and b2["se"] > np.sqrt(1 / (1 / sig ** 2 + 4 / sig ** 2))
+    lines = fig4.summary_lines(s)
+    assert any("95 % upper bound" in t for t in lines) and any("aniso" in t and "+0.0400" in t for t in lines)
+    with pytest.raises(Exception, match="no isotropic"):
+        fig4.isotropic_bound(s[3:])
