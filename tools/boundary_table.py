@@ -179,6 +179,7 @@ def main(argv=None):
     ap.add_argument("--P-kPa", type=float, action="append", default=None, help="pressure (repeatable; default 800)")
     ap.add_argument("--csv", help="write the per-(boundary, packing, P, N) table here")
     ap.add_argument("--figure", help="write the chart here (.pdf and .png)")
+    ap.add_argument("--markdown", action="store_true", help="also print the per-group table in Markdown")
     a = ap.parse_args(argv)
     rs = [r for P in (a.P_kPa or [800.0]) for r in rows(a.runs or ["runs"], P)]
     print("boundary [preparation] packing P_kPa N seed n_cell phi_conf q/p ± err (plateau reached) onset peak_q/p eps_q_peak "
@@ -201,6 +202,17 @@ def main(argv=None):
         for fam, n in smallest_within(gs, name).items():
             print(f"  {fam[0]} ({fam[1]}) {fam[2]} {fam[3]:g} kPa: "
                   f"{n if n is not None else 'none below the largest N'}")
+    if a.markdown:
+        print("\n| boundary (preparation) | packing | P [kPa] | N (in the cell) | seeds | q/p plateau ± err (seed SD) "
+              "| dev. from largest N | peak q/p ± err (seed SD) | dev. | particle-steps | shear s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for g in gs:
+            cell = f" ({g['n_cell']:.0f})" if g["n_cell"] != g["N"] else ""
+            sd = (lambda v: f" ({v:.4f})" if math.isfinite(v) else "")
+            print(f"| {g['boundary']} ({g['prep']}) | {g['packing']} | {g['P_kPa']:g} | {g['N']}{cell} | {g['seeds']} | "
+                  f"{g['qp']:.4f} ± {g['qp_err']:.4f}{sd(g['qp_sd'])} | {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
+                  f"{g['peak']:.4f} ± {g['peak_err']:.4f}{sd(g['peak_sd'])} | {g['peak_dev']:+.1%} ± "
+                  f"{g['peak_dev_err']:.1%} | {g['particle_steps']:.2g} | {g['seconds']:.0f} |")
     if a.csv:
         keys = list(gs[0].keys())
         with open(a.csv + ".tmp", "w", newline="") as fh:
