@@ -211,7 +211,7 @@ def make_figure(series, x="solid_fraction"):
     if x not in X_CHOICES:
         raise ValueError(f"x={x!r}: allowed {', '.join(X_CHOICES)}")
     data = [read_compress(s) if isinstance(s, (str, os.PathLike)) else s for s in series]
-    fig, (ax, axk) = style.figure(width=2 * style.COLUMN_WIDTH, aspect=0.42, ncols=2)
+    fig, (ax, axk) = style.figure(width=2 * style.COLUMN_WIDTH, aspect=0.52, ncols=2)
     # line style: by preparation, or by N when all lines share one preparation
     by_n = len({d["preparation"] for d in data}) == 1 and len({d["N"] for d in data}) > 1
     ns = sorted({d["N"] for d in data}, key=lambda v: (len(v), v))
@@ -243,7 +243,10 @@ def make_figure(series, x="solid_fraction"):
     ax.axhline(0.0, color="0.7", lw=0.5)
     ax.set_ylabel(style.FABRIC_EPS_LABEL)
     axk.set_ylabel("coordination k")
-    ax.legend(fontsize="xx-small", loc="best")
+    # one legend for both panels, below them (the lines fill the panels)
+    h, lab = ax.get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncol=3, fontsize="xx-small", frameon=False)
+    fig.subplots_adjust(bottom=0.24, wspace=0.3)
     return fig
 
 

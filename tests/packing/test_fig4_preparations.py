@@ -73,7 +73,7 @@ def test_fig4_table_round_trip_groups_by_N_and_marks_the_paper(tmp_path):
         sorted(np.concatenate([v[1] for v in table.values()])), abs=1e-6)
     fig = fig4.make_figure(rows)
     ax = fig.axes[0]
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert sum("N = 2000 (2 seeds)" in t for t in labels) == 2 and sum("N = 4000 (2 seeds)" in t for t in labels) == 2
     assert any("0.107" in t for t in labels) and any("0.02" in t for t in labels)
     assert any(ln.get_gid() == "table1" and ln.get_ydata()[0] == pytest.approx(0.107) for ln in ax.get_lines())
