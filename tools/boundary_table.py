@@ -14,8 +14,9 @@ particle-steps and wall seconds, how closely p was held. Then per (boundary, pre
 the mean over seeds, the seed SD and the error of the mean, SD/√n (for one seed: its own
 standard error combined with the seed SD at the nearest N with several seeds of the same
 boundary, packing and P), for the plateau q/p and the peak q/p alike; each mean's
-deviation from the largest N's mean with both errors combined, and the smallest N within
-2 % of it. ``--csv`` writes the per-group table, ``--figure`` the chart (PDF and PNG):
+deviation from the largest N's mean with both errors combined, the smallest N within
+2 % of it, and how many plateau onsets lie below ε_q = 0.005 (where q still rises: such a
+"plateau" is no yield point, docs/study.md). ``--csv`` writes the per-group table, ``--figure`` the chart (PDF and PNG):
 q/p (plateau and peak) against N, and the cost in particle-steps against N. q is the
 paper's q = (σ_xx − σ_zz)/2 throughout.
 """
@@ -40,6 +41,8 @@ def FAM(g):
     return g["boundary"], g["prep"], g["packing"], g["P_kPa"]
 
 
+#: a plateau onset below this deviatoric strain lies where q still rises: not a yield point
+EARLY = 5e-3
 #: a peak this close to the last record [deviatoric strain] may not be the peak
 END_TOL = 2e-3
 
@@ -98,7 +101,8 @@ def groups(rs):
                    n_cell=float(np.mean([r["n"] for r in g])),
                    particle_steps=float(np.mean([r["particle_steps"] for r in g])),
                    seconds=float(np.mean([r["seconds"] for r in g])),
-                   peak_at_end=int(sum(r["eq_end"] - r["eq_peak"] < END_TOL for r in g)))
+                   peak_at_end=int(sum(r["eq_end"] - r["eq_peak"] < END_TOL for r in g)),
+                   early_onsets=int(sum(r["onset"] < EARLY for r in g)))
         for name, own in (("qp", "qp_err"), ("peak", None)):
             v = np.array([r[name] for r in g])
             row[name] = float(v.mean())
@@ -191,12 +195,13 @@ def main(argv=None):
               f"{r['seconds']:.0f} {r['p_max']:.2%} {r['p_rms']:.2%}")
     gs = groups(rs)
     print("\nboundary [preparation] packing P_kPa N seeds n_cell q/p ± err (SD) dev ± err | peak ± err (SD) dev ± err | "
-          "peaks_at_record_end particle_steps shear_s")
+          "peaks_at_record_end early_onsets particle_steps shear_s")
     for g in gs:
         print(f"{g['boundary']} [{g['prep']}] {g['packing']} {g['P_kPa']:g} {g['N']} {g['seeds']} {g['n_cell']:.0f} "
               f"{g['qp']:.4f} ± {g['qp_err']:.4f} ({g['qp_sd']:.4f}) {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
               f"{g['peak']:.4f} ± {g['peak_err']:.4f} ({g['peak_sd']:.4f}) {g['peak_dev']:+.1%} ± "
-              f"{g['peak_dev_err']:.1%} | {g['peak_at_end']} {g['particle_steps']:.3g} {g['seconds']:.0f}")
+              f"{g['peak_dev_err']:.1%} | {g['peak_at_end']} {g['early_onsets']} {g['particle_steps']:.3g} "
+              f"{g['seconds']:.0f}")
     for name in ("qp", "peak"):
         print(f"\nsmallest N within 2 % (|dev| + err) of the largest N, {name}:")
         for fam, n in smallest_within(gs, name).items():
@@ -204,13 +209,14 @@ def main(argv=None):
                   f"{n if n is not None else 'none below the largest N'}")
     if a.markdown:
         print("\n| boundary (preparation) | packing | P [kPa] | N (in the cell) | seeds | q/p plateau ± err (seed SD) "
-              "| dev. from largest N | peak q/p ± err (seed SD) | dev. | particle-steps | shear s |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
+              "| dev. from largest N | onsets < 0.005 | peak q/p ± err (seed SD) | dev. | particle-steps | shear s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for g in gs:
             cell = f" ({g['n_cell']:.0f})" if g["n_cell"] != g["N"] else ""
             sd = (lambda v: f" ({v:.4f})" if math.isfinite(v) else "")
             print(f"| {g['boundary']} ({g['prep']}) | {g['packing']} | {g['P_kPa']:g} | {g['N']}{cell} | {g['seeds']} | "
                   f"{g['qp']:.4f} ± {g['qp_err']:.4f}{sd(g['qp_sd'])} | {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
+                  f"{g['early_onsets']} | "
                   f"{g['peak']:.4f} ± {g['peak_err']:.4f}{sd(g['peak_sd'])} | {g['peak_dev']:+.1%} ± "
                   f"{g['peak_dev_err']:.1%} | {g['particle_steps']:.2g} | {g['seconds']:.0f} |")
     if a.csv:
