@@ -410,6 +410,63 @@ def fabric_eps(A):
     return 15.0 / 4.0 * (A[..., 2, 2] - 1.0 / 3.0)
 
 
+#: levels of the mobilised friction m = |f_t|/(μ f_n) whose exceedance fractions are recorded
+MOBILISATION_LEVELS = (0.9, 0.99)
+
+
+def mobilised_friction(fn, fs, mu):
+    """Mobilised friction m = |f_t| / (μ |f_n|) of each loaded contact (|f_n| > 0).
+
+    Parameters
+    ----------
+    fn, fs : ndarray (M, 3) or (M,)
+        Normal and tangential contact forces [N] (vectors or magnitudes).
+    mu : float
+        Interparticle friction coefficient (> 0).
+
+    Returns
+    -------
+    ndarray (M',)
+        m of the contacts with a normal force; m = 1 at the Coulomb limit (sliding),
+        the contacts without normal force are left out.
+    """
+    if not mu > 0:
+        raise ValueError(f"mu={mu!r}: the mobilised friction needs mu > 0")
+    fn = np.asarray(fn, float)
+    fs = np.asarray(fs, float)
+    fnm = np.linalg.norm(fn.reshape(len(fn), -1), axis=1) if fn.ndim > 1 else np.abs(fn)
+    fsm = np.linalg.norm(fs.reshape(len(fs), -1), axis=1) if fs.ndim > 1 else np.abs(fs)
+    loaded = fnm > 0
+    return fsm[loaded] / (mu * fnm[loaded])
+
+
+def mobilisation_stats(m, weights=None, levels=MOBILISATION_LEVELS):
+    """Mean of the mobilised friction and the fractions of contacts at or above ``levels``.
+
+    Parameters
+    ----------
+    m : ndarray (M,)
+        Mobilised friction per contact (:func:`mobilised_friction`), or per orientation node.
+    weights : ndarray (M,), optional
+        Contact fraction carried by each entry (e.g. the EMT's orientation weights);
+        default equal.
+    levels : tuple of float
+
+    Returns
+    -------
+    dict
+        ``mean`` (weighted mean of m) and ``above`` (tuple, fraction with m ≥ each level);
+        NaN for no contact.
+    """
+    m = np.asarray(m, float).ravel()
+    w = np.ones_like(m) if weights is None else np.broadcast_to(np.asarray(weights, float), m.shape)
+    tot = float(np.sum(w))
+    if len(m) == 0 or tot <= 0:
+        return {"mean": float("nan"), "above": tuple(float("nan") for _ in levels)}
+    return {"mean": float(np.sum(w * m) / tot),
+            "above": tuple(float(np.sum(w[m >= lv]) / tot) for lv in levels)}
+
+
 def a_theta(cos_theta, eps):
     """The paper's contact-normal density a(θ) = (1 − ε) + 3ε cos²θ (unit mean over the sphere)."""
     c = np.asarray(cos_theta, dtype=float)

@@ -89,6 +89,21 @@ OBSERVABLES = {s.name: s for s in (
     Series("inertial_number", (), "1", "I = ε̇_zz d sqrt(ρ / p)"),
     Series("dt", (), "s", "time step"),
     Series("mean_pressure", (), "Pa", "p = −tr(stress)/3 (compression-positive), for monitoring"),
+    # the triaxial product's confinement path (from the compressed state to P); products made
+    # before it was recorded have none of these
+    Series("confine_stress", (3, 3), "Pa", "confinement: wall stress (as stress), tension-positive"),
+    Series("confine_mean_pressure", (), "Pa", "confinement: p = −tr(confine_stress)/3, compression-positive"),
+    Series("confine_strain", (3,), "1",
+           "confinement: ln(L_i/L_i0) of the box, tension-positive, L0 at the start of the confinement"),
+    Series("confine_solid_fraction", (), "1", "confinement: solid volume / box volume (φ_box)"),
+    Series("confine_coordination", (), "1", "confinement: 2 × particle contacts / particles (walls excluded)"),
+    Series("confine_fabric_eps", (), "1", "confinement: anisotropy ε = (15/4)(A_zz − 1/3) of particle contacts"),
+    Series("confine_sliding_fraction", (), "1",
+           "confinement: fraction of loaded particle contacts with |F_t| ≥ (1 − 1e-6) μ F_n"),
+    Series("confine_mobilisation_mean", (), "1",
+           "confinement: mean over loaded particle contacts of m = |F_t|/(μ F_n) (postprocess.measures)"),
+    Series("confine_mobilisation_above_090", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.9"),
+    Series("confine_mobilisation_above_099", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.99"),
 )}
 
 PARTICLE_SERIES = {s.name: s for s in (
@@ -395,4 +410,26 @@ DEM_VS_EMT = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + tuple(
     Column("eps_match", "1", "f", "the ε at which the EMT's ω equals the DEM's q/p (NaN outside ω's range)"),
     Column("eps_match_lo", "1", "f", "eps_match of q/p − q_over_p_ci95"),
     Column("eps_match_hi", "1", "f", "eps_match of q/p + q_over_p_ci95"),
+)
+
+#: the sliding figure (postprocess.mobilisation, figures/fig_sliding.py): one row per record of a
+#: confinement path, per confined state (the shear's first record), and the EMT's prediction per packing
+SLIDING_TABLE = (
+    Column("source", "1", "s", "confinement (a record of the confinement path) | confined (the shear's first "
+           "record: the end of the confinement) | emt (the EMT's affine consolidation at the packing's mean ε)"),
+    Column("packing", "1", "s", "packing: aniso | iso"),
+    Column("seed", "1", "i", "packing seed (-1 for emt)"),
+    Column("P_Pa", "Pa", "f", "pressure the product was confined to (NaN for emt)"),
+    Column("step", "1", "i", "YADE step of the record (-1 for emt)"),
+    Column("p_Pa", "Pa", "f", "mean pressure of the record, −tr σ/3 of the wall stress (NaN for emt: the same at every p)"),
+    Column("sliding_fraction", "1", "f", "fraction of loaded particle contacts with |f_t| ≥ (1 − 1e-6) μ f_n"),
+    Column("mobilisation_mean", "1", "f", "mean of m = |f_t|/(μ f_n) over loaded particle contacts (NaN where not "
+           "recorded: confined rows)"),
+    Column("mobilisation_above_090", "1", "f", "fraction of loaded particle contacts with m ≥ 0.9"),
+    Column("mobilisation_above_099", "1", "f", "fraction of loaded particle contacts with m ≥ 0.99"),
+    Column("solid_fraction", "1", "f", "φ_box of the record"),
+    Column("coordination", "1", "f", "2 × particle contacts / particles"),
+    Column("fabric_eps", "1", "f", "fabric anisotropy ε of the particle contacts (emt: the ε it was evaluated at)"),
+    Column("strain_v", "1", "f", "volumetric strain −tr ln(L/L0) since the compressed state, compaction-positive "
+           "(NaN where not recorded)"),
 )

@@ -287,3 +287,54 @@ def append(writer, O, obs):
             writer.append(k, step, t, v)
     writer.append("edges", step, t, obs["_faces"], group="box")
     writer.flush()
+
+
+# ------------------------------------------------------------------------------------------
+# the confinement record (triaxial stage, from the compressed state to P)
+# ------------------------------------------------------------------------------------------
+#: confinement series -> the :func:`observables` entry it records
+CONFINE_FROM_STATE = {"confine_stress": "stress", "confine_mean_pressure": "mean_pressure",
+                      "confine_strain": "strain", "confine_solid_fraction": "solid_fraction",
+                      "confine_coordination": "coordination", "confine_fabric_eps": "fabric_eps",
+                      "confine_sliding_fraction": "sliding_fraction"}
+#: confinement series of the mobilised-friction exceedance fractions, in the order of
+#: :data:`postprocess.measures.MOBILISATION_LEVELS`
+CONFINE_ABOVE = ("confine_mobilisation_above_090", "confine_mobilisation_above_099")
+
+
+def confinement_observables(obs, pp, mu):
+    """The confinement series of one state (pure numpy).
+
+    Parameters
+    ----------
+    obs : dict
+        :func:`observables` of the state (``L0`` the box at the start of the confinement).
+    pp : dict
+        Its particle–particle contacts (``fn``, ``fs`` [N]).
+    mu : float
+        Interparticle friction coefficient.
+
+    Returns
+    -------
+    dict
+        ``confine_*`` name -> value (:data:`postprocess.schema.OBSERVABLES`): the state's
+        stress, p, strain, φ, Z, ε and sliding fraction, and the mean and exceedance
+        fractions of the mobilised friction |F_t|/(μ F_n) of the loaded particle contacts.
+    """
+    if len(CONFINE_ABOVE) != len(measures.MOBILISATION_LEVELS):
+        raise RuntimeError("CONFINE_ABOVE and measures.MOBILISATION_LEVELS disagree")
+    out = {k: obs[v] for k, v in CONFINE_FROM_STATE.items()}
+    m = measures.mobilised_friction(np.asarray(pp["fn"], float).reshape(-1, 3),
+                                    np.asarray(pp["fs"], float).reshape(-1, 3), mu)
+    st = measures.mobilisation_stats(m)
+    out["confine_mobilisation_mean"] = st["mean"]
+    out.update(zip(CONFINE_ABOVE, st["above"]))
+    return out
+
+
+def confinement_state(O, walls, spheres, L0, mu):
+    """The confinement series of the current YADE state (:func:`confinement_observables`);
+    ``L0`` [m] the box edges at the start of the confinement."""
+    pp, wall = extract(O, walls, spheres)
+    obs = observables(spheres.positions(), spheres.radius, walls.faces(O), walls.forces(O), pp, wall, mu, L0=L0)
+    return confinement_observables(obs, pp, mu)

@@ -128,6 +128,10 @@ class TriaxialConfig:
         |ε_v| exceeded this (the confined state would no longer be the user's) ...
     min_coordination : float
         ... or if its coordination number (particle contacts) is below this.
+    confine_record_every : int
+        Steps between two records of the confinement path (``confine_*`` series: p, φ,
+        Z, ε, sliding fraction, mobilised friction); a multiple of ``control_every``; the
+        first control tick and the confined state are always recorded; 0 records nothing.
     boundary : {"walls", "periodic"}
         The boundary of the compressed scene (:data:`yade_scripts.layout.BOUNDARIES`): six
         walls (TriaxialStressController) or the periodic cell
@@ -172,6 +176,7 @@ class TriaxialConfig:
     max_confine_strain: float = 0.01
     min_coordination: float = 2.0
     boundary: str = "walls"
+    confine_record_every: int = 50
 
     def __post_init__(self):
         if self.model is None:  # the compressed product's
@@ -189,6 +194,10 @@ class TriaxialConfig:
             raise PRM.ParameterError(f"BOUNDARY={self.boundary}: a packing tested as it is (PREP=none) is walled; "
                                      f"the periodic cell takes a prepared state (python -m yade_scripts.cell)")
         PRM.validate_choice("ROTATIONS", self.rotations, ROTATIONS)
+        cre = self.confine_record_every
+        if not isinstance(cre, (int, np.integer)) or cre < 0 or cre % self.control_every:
+            raise PRM.ParameterError(f"CONFINE_RECORD_EVERY={cre!r}: allowed 0 (no confinement record) or a "
+                                     f"positive multiple of control_every = {self.control_every} steps")
         if self.preparation == "none":
             from yade_scripts import packing_check
             packing_check.check(self.compressed, periodic=self.periodic)   # before any step
@@ -216,6 +225,9 @@ class Confine(Phase):
         P = self.cfg.P
         self.st.walls.drive(self.O, (True, True, True), (-P, -P, -P))
         self.start = self.O.iter
+        if "confine_L0" not in self.st.meta:   # the compressed state's box (kept over a resume)
+            faces = self.st.walls.faces(self.O)
+            self.st.meta["confine_L0"] = (faces[:, 1] - faces[:, 0]).tolist()
 
     def tick(self):
         st, cfg = self.st, self.cfg
@@ -232,6 +244,9 @@ class Confine(Phase):
             if ub < cfg.ub_tol:
                 self.stop(f"confined: wall stresses within {self.err:.2%} of P, unbalanced force "
                           f"{ub:.3g} after {n} steps")
+        every = cfg.confine_record_every
+        if every and not self.stop_reason and (n - self.every) % every == 0:
+            st.record_confinement()         # the confined state itself: at the end of the phase
         if n > cfg.confine_max_steps:
             raise Instability(f"confinement did not converge in {n} steps: wall stresses "
                               f"{units.kPa(d).round(2).tolist()} kPa vs P = {units.kPa(cfg.P):g} kPa, "
@@ -377,7 +392,8 @@ class TriaxialStage(Stage):
         prm = {"P": cfg.P, "inertial_number": cfg.inertial_number, "model": cfg.model, "strain_rate": rate,
                "dt_safety": cfg.dt_safety, "damping": cfg.damping, "record_strain": cfg.record_strain,
                "max_strain": cfg.max_strain, "plateau_margin": cfg.plateau_margin,
-               "control_every": cfg.control_every, "p_tol": cfg.p_tol, "p_gain": cfg.p_gain,
+               "control_every": cfg.control_every, "confine_record_every": cfg.confine_record_every,
+               "p_tol": cfg.p_tol, "p_gain": cfg.p_gain,
                "mu": self.meta["mu"], "gravity": 0.0, "mean_diameter": d, "density": rho,
                "input": os.path.abspath(self.src), "vtk_strains": list(cfg.vtk) or "none",
                "yade_version": yade_version(), "n_particles": n, "packing": "unknown", "N": n, "seed": -1}
@@ -435,6 +451,8 @@ class TriaxialStage(Stage):
             m["L0"] = (faces[:, 1] - faces[:, 0]).tolist()
             m["dt_ref"] = float(O.dt)
             m["confine"] = {"steps": int(O.iter - m["iter0"]), "phi": self.spheres.volume / float(np.prod(m["L0"]))}
+            if self.cfg.confine_record_every:   # the state the shear's first record reads
+                self.record_confinement()
             if self.cfg.preparation == "none":
                 self.check_confined_as_is()
             if self.cfg.confined_checkpoint:
@@ -492,6 +510,17 @@ class TriaxialStage(Stage):
         self._add_curve(eq, obs["stress"], obs["stress_normal"], obs["stress_tangential"])
         self.last_qp = float(C.deviator_q(obs["stress"])) / p if p > 0 else float("nan")
         return obs
+
+    def record_confinement(self):
+        """Append one record of the confinement path (``confine_*`` series) and flush."""
+        from yade_scripts import observe
+        m = self.meta
+        obs = observe.confinement_state(self.O, self.walls, self.spheres, m["confine_L0"], m["mu"])
+        step, t = int(self.O.iter), float(self.O.time)
+        for k, v in obs.items():
+            self.writer.append(k, step, t, v)
+        self.writer.flush()
+        m["confine_records"] = m.get("confine_records", 0) + 1
 
     def _add_curve(self, eq, sig, sn, st):
         c = self.curves
@@ -660,6 +689,7 @@ def _summary(st, reasons):
          "particle_steps_per_second": (timing["steps"] * st.spheres.ids.size / timing["seconds"])
          if timing else None,
          "confine_eps_v": meta.get("confine", {}).get("eps_v"),
+         "confine_records": meta.get("confine_records", 0),
          "confine_coordination": meta.get("confine", {}).get("coordination")}
     s.update(PK.summary(meta.get("peak", PK.start())))
     if why_not:
@@ -748,6 +778,8 @@ def main(argv=None):
                     help="deviatoric-strain limit (default %(default)s; docs/study.md)")
     ap.add_argument("--plateau-margin", type=float, default=0.01)
     ap.add_argument("--control-every", type=int, default=10)
+    ap.add_argument("--confine-record-every", type=int, default=50,
+                    help="steps between records of the confinement path (0: none; default %(default)s)")
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
     ap.add_argument("--progress-seconds", type=float, default=10.0)
@@ -772,7 +804,7 @@ def main(argv=None):
                      preparation=a.prep, rotations=a.rotations, periodic=a.periodic, mu=a.mu, boundary=a.boundary,
                      model=a.model, dt_safety=a.dt_safety, damping=a.damping, record_strain=a.record_strain,
                      max_strain=a.max_strain, plateau_margin=a.plateau_margin, control_every=a.control_every,
-                     vtk=vtk, checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
+                     confine_record_every=a.confine_record_every, vtk=vtk, checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     return exit_status("triaxial", run)
 
 def _run_batch_line(row, a):
