@@ -15,9 +15,10 @@ the mean over seeds, the seed SD and the error of the mean, SD/√n (for one see
 standard error combined with the seed SD at the nearest N with several seeds of the same
 boundary, packing and P), for the plateau q/p and the peak q/p alike; each mean's
 deviation from the largest N's mean with both errors combined, the smallest N within
-2 % of it, and how many plateau onsets lie below ε_q = 0.005 (where q still rises: such a
+2 % of it, for three measures — the q_T plateau, the peak, and q/p at ε_q = 0.03 (every
+record reaches it; :func:`yield_measures.at_strain`) — and how many plateau onsets lie below ε_q = 0.005 (where q still rises: such a
 "plateau" is no yield point, docs/study.md). ``--csv`` writes the per-group table, ``--figure`` the chart (PDF and PNG):
-q/p (plateau and peak) against N, and the cost in particle-steps against N. q is the
+the three measures against N, and the cost in particle-steps against N. q is the
 paper's q = (σ_xx − σ_zz)/2 throughout.
 """
 from __future__ import annotations
@@ -30,8 +31,13 @@ import math
 import os
 import re
 
+import sys
+
 import h5py
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from yield_measures import at_strain, curves  # noqa: E402
 
 PAT = re.compile(r"(?P<packing>[a-z]+)-N(?P<N>\d+)-s(?P<seed>\d+)(?P<per>-periodic)?")
 #: a family of groups: one boundary, preparation, packing and pressure
@@ -41,6 +47,8 @@ def FAM(g):
     return g["boundary"], g["prep"], g["packing"], g["P_kPa"]
 
 
+#: the fixed deviatoric strain of the third yield measure (every record reaches it)
+FIXED_STRAIN = 0.03
 #: a plateau onset below this deviatoric strain lies where q still rises: not a yield point
 EARLY = 5e-3
 #: a peak this close to the last record [deviatoric strain] may not be the peak
@@ -80,6 +88,7 @@ def rows(roots, P_kPa):
                 continue
             seen.add(key)
             n = int(prm["n_particles"])
+            eq, pp, qq, _ = curves(f[:-5] + ".h5")
             out.append(dict(boundary=boundary, prep=prep, packing=m["packing"], N=int(m["N"]), seed=int(m["seed"]), n=n,
                             P_kPa=P_kPa, qp=s.get("yield_q_over_p", math.nan),
                             qp_err=s.get("yield_q_over_p_stderr", math.nan), reached=bool(s.get("yield_reached")),
@@ -87,7 +96,8 @@ def rows(roots, P_kPa):
                             eq_peak=s.get("eps_q_peak", math.nan), eq_end=s.get("eps_q_final", math.nan),
                             steps=int(s["steps_total"]), particle_steps=int(s["steps_total"]) * n,
                             seconds=s.get("shear_seconds_last_run", math.nan), p_max=s["p_dev_max"],
-                            p_rms=s["p_dev_rms"], phi=s.get("phi_confined", math.nan), path=f))
+                            p_rms=s["p_dev_rms"], phi=s.get("phi_confined", math.nan), path=f,
+                            qp03=at_strain(eq, pp, qq, FIXED_STRAIN)))
     return out
 
 
@@ -103,7 +113,7 @@ def groups(rs):
                    seconds=float(np.mean([r["seconds"] for r in g])),
                    peak_at_end=int(sum(r["eq_end"] - r["eq_peak"] < END_TOL for r in g)),
                    early_onsets=int(sum(r["onset"] < EARLY for r in g)))
-        for name, own in (("qp", "qp_err"), ("peak", None)):
+        for name, own in (("qp", "qp_err"), ("peak", None), ("qp03", None)):
             v = np.array([r[name] for r in g])
             row[name] = float(v.mean())
             row[f"{name}_sd"] = float(np.std(v, ddof=1)) if len(v) > 1 else math.nan
@@ -113,13 +123,13 @@ def groups(rs):
     for row in out:   # a single seed carries the seed SD of its family's nearest N with several seeds
         fam = sorted((o for o in out if FAM(o) == FAM(row) and o["seeds"] > 1),
                      key=lambda o: abs(math.log(o["N"] / row["N"])))
-        for name in ("qp", "peak"):
+        for name in ("qp", "peak", "qp03"):
             if row["seeds"] == 1:
                 sd = fam[0][f"{name}_sd"] if fam else math.nan
                 row[f"{name}_err"] = math.hypot(row[f"{name}_own"], sd)
     for row in out:
         ref = max((o for o in out if FAM(o) == FAM(row)), key=lambda o: o["N"])
-        for name in ("qp", "peak"):
+        for name in ("qp", "peak", "qp03"):
             dev = row[name] / ref[name] - 1.0
             err = (0.0 if row is ref else
                    math.hypot(row[f"{name}_err"] / ref[name], row[name] * ref[f"{name}_err"] / ref[name] ** 2))
@@ -147,7 +157,8 @@ def figure(gs, base):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 3, figsize=(13, 5.0))
+    fig, axs = plt.subplots(2, 2, figsize=(11, 9.0))
+    ax = axs.ravel()
     style = {"walls": dict(marker="s", ls="-"), "periodic": dict(marker="o", ls="--")}
     fams = sorted({FAM(g)[:3] for g in gs})
     for fam in sorted({FAM(g) for g in gs}):
@@ -158,9 +169,11 @@ def figure(gs, base):
                   **style[fam[0]])
         ax[0].errorbar(N, [g["qp"] for g in f], yerr=np.nan_to_num([g["qp_err"] for g in f]), label=lab, **kw)
         ax[1].errorbar(N, [g["peak"] for g in f], yerr=np.nan_to_num([g["peak_err"] for g in f]), label=lab, **kw)
-        ax[2].plot(N, [g["particle_steps"] for g in f], label=lab, color=kw["color"], alpha=kw["alpha"],
+        ax[2].errorbar(N, [g["qp03"] for g in f], yerr=np.nan_to_num([g["qp03_err"] for g in f]), label=lab, **kw)
+        ax[3].plot(N, [g["particle_steps"] for g in f], label=lab, color=kw["color"], alpha=kw["alpha"],
                    **style[fam[0]])
-    for a, t in zip(ax, ("q/p at the q_T plateau (MSER)", "peak q/p", "shear cost [particle-steps]")):
+    for a, t in zip(ax, ("q/p at the q_T plateau (MSER)", "peak q/p of the record",
+                         f"q/p at ε_q = {FIXED_STRAIN:g}", "shear cost [particle-steps]")):
         a.set_xscale("log")
         ticks = sorted({g["N"] for g in gs})
         a.set_xticks(ticks)
@@ -169,10 +182,11 @@ def figure(gs, base):
         a.set_xlabel("N (spheres of the packing)")
         a.set_title(t, fontsize=10)
     ax[0].set_ylabel("q/p, q = (σ_xx − σ_zz)/2")
-    ax[2].set_yscale("log")
+    ax[2].set_ylabel("q/p")
+    ax[3].set_yscale("log")
     handles, labels = ax[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     for ext in ("pdf", "png"):
         fig.savefig(f"{base}.{ext}", dpi=130)
 
@@ -195,22 +209,24 @@ def main(argv=None):
               f"{r['seconds']:.0f} {r['p_max']:.2%} {r['p_rms']:.2%}")
     gs = groups(rs)
     print("\nboundary [preparation] packing P_kPa N seeds n_cell q/p ± err (SD) dev ± err | peak ± err (SD) dev ± err | "
-          "peaks_at_record_end early_onsets particle_steps shear_s")
+          "q/p at eq 0.03 ± err (SD) dev ± err | peaks_at_record_end early_onsets particle_steps shear_s")
     for g in gs:
         print(f"{g['boundary']} [{g['prep']}] {g['packing']} {g['P_kPa']:g} {g['N']} {g['seeds']} {g['n_cell']:.0f} "
               f"{g['qp']:.4f} ± {g['qp_err']:.4f} ({g['qp_sd']:.4f}) {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
               f"{g['peak']:.4f} ± {g['peak_err']:.4f} ({g['peak_sd']:.4f}) {g['peak_dev']:+.1%} ± "
-              f"{g['peak_dev_err']:.1%} | {g['peak_at_end']} {g['early_onsets']} {g['particle_steps']:.3g} "
-              f"{g['seconds']:.0f}")
-    for name in ("qp", "peak"):
+              f"{g['peak_dev_err']:.1%} | {g['qp03']:.4f} ± {g['qp03_err']:.4f} ({g['qp03_sd']:.4f}) "
+              f"{g['qp03_dev']:+.1%} ± {g['qp03_dev_err']:.1%} | {g['peak_at_end']} {g['early_onsets']} "
+              f"{g['particle_steps']:.3g} {g['seconds']:.0f}")
+    for name in ("qp", "peak", "qp03"):
         print(f"\nsmallest N within 2 % (|dev| + err) of the largest N, {name}:")
         for fam, n in smallest_within(gs, name).items():
             print(f"  {fam[0]} ({fam[1]}) {fam[2]} {fam[3]:g} kPa: "
                   f"{n if n is not None else 'none below the largest N'}")
     if a.markdown:
         print("\n| boundary (preparation) | packing | P [kPa] | N (in the cell) | seeds | q/p plateau ± err (seed SD) "
-              "| dev. from largest N | onsets < 0.005 | peak q/p ± err (seed SD) | dev. | particle-steps | shear s |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "| dev. from largest N | onsets < 0.005 | peak q/p ± err (seed SD) | dev. | q/p at ε_q = 0.03 ± err (seed SD) "
+              "| dev. | particle-steps | shear s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for g in gs:
             cell = f" ({g['n_cell']:.0f})" if g["n_cell"] != g["N"] else ""
             sd = (lambda v: f" ({v:.4f})" if math.isfinite(v) else "")
@@ -218,7 +234,8 @@ def main(argv=None):
                   f"{g['qp']:.4f} ± {g['qp_err']:.4f}{sd(g['qp_sd'])} | {g['qp_dev']:+.1%} ± {g['qp_dev_err']:.1%} | "
                   f"{g['early_onsets']} | "
                   f"{g['peak']:.4f} ± {g['peak_err']:.4f}{sd(g['peak_sd'])} | {g['peak_dev']:+.1%} ± "
-                  f"{g['peak_dev_err']:.1%} | {g['particle_steps']:.2g} | {g['seconds']:.0f} |")
+                  f"{g['peak_dev_err']:.1%} | {g['qp03']:.4f} ± {g['qp03_err']:.4f}{sd(g['qp03_sd'])} | "
+                  f"{g['qp03_dev']:+.1%} ± {g['qp03_dev_err']:.1%} | {g['particle_steps']:.2g} | {g['seconds']:.0f} |")
     if a.csv:
         keys = list(gs[0].keys())
         with open(a.csv + ".tmp", "w", newline="") as fh:

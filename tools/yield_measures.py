@@ -12,7 +12,9 @@ tangential contact stress; ε_q from the shear's start):
   with its ε_q; ``end`` — where the record ends.
 
 and q_T/p at ε_q = 0.002 and at the end (a q_T that starts at its level has no rise to level
-off from). A detector that finds no plateau prints ``none``.
+off from), and q/p at ε_q = 0.03, 0.05, 0.1 (mean of the records within ±0.005; NaN past the
+record's end): a fixed-strain strength, comparable between runs whatever stopped them. A
+detector that finds no plateau prints ``none``.
 """
 from __future__ import annotations
 
@@ -39,6 +41,12 @@ def curves(path):
     return eq - eq[0], C.mean_pressure(s), C.deviator_q(s), C.deviator_q(t)
 
 
+def at_strain(eq, p, q, x, half=5e-3):
+    """Mean q/p of the records with |ε_q − x| ≤ ``half`` (NaN if the record ends before x)."""
+    m = np.abs(eq - x) <= half
+    return float(np.mean(q[m] / p[m])) if eq[-1] >= x and m.any() else float("nan")
+
+
 def measure(eq, y, p, q):
     """``(q/p, stderr, onset)`` at the plateau of ``y``, or None."""
     keep = np.concatenate([[True], np.diff(eq) > 0])      # strictly increasing abscissa
@@ -54,7 +62,7 @@ def main(argv=None):
     ap.add_argument("products", nargs="+")
     a = ap.parse_args(argv)
     print("product | qT plateau q/p ± err @onset | q plateau q/p ± err @onset | peak q/p @eq | end eq | "
-          "qT/p at 0.002, at end")
+          "qT/p at 0.002, at end | q/p at eq 0.03, 0.05, 0.1")
     for f in a.products:
         eq, p, q, qT = curves(f)
         s = json.load(open(f[:-3] + ".json"))["summary"]
@@ -62,7 +70,8 @@ def main(argv=None):
         i = int(np.argmin(np.abs(eq - 2e-3)))
         print(f"{f} | {fmt(measure(eq, qT, p, q))} | {fmt(measure(eq, q, p, q))} | "
               f"{s['peak_q_over_p']:.4f} @{s['eps_q_peak']:.4f} | {eq[-1]:.4f} | "
-              f"{qT[i] / p[i]:.4f}, {qT[-1] / p[-1]:.4f}")
+              f"{qT[i] / p[i]:.4f}, {qT[-1] / p[-1]:.4f} | "
+              + ", ".join(f"{at_strain(eq, p, q, x):.4f}" for x in (0.03, 0.05, 0.1)))
     return 0
 
 
