@@ -155,20 +155,25 @@ def end_values(series):
     return out
 
 
-def isotropic_bound(series, preparation="handover", z95=1.959964):
-    """How far from 0 the isotropic packing's ε can be, from all its compressed states (every N).
+def isotropic_bound(series, preparation="handover", level=0.95):
+    """How far from 0 the isotropic packing's expected ε can be, from all its compressed states.
 
     The isotropic preparation has no preferred axis (no gravity, six walls driven alike), so
-    its expected ε is 0 and each state's ε is sampling noise. Pooled estimate: the
-    inverse-variance mean of the states' ε with their i.i.d. σ (:func:`end_values`), its
-    standard error scaled up by √(χ²/dof) when the states scatter more than σ says; the 95 %
-    upper bound of |E ε_iso| is |mean| + 1.96 SE.
+    its expected ε is 0 and each state's ε is sampling noise. The states (every N) are pooled
+    by their inverse i.i.d. variance (:func:`end_values`, ``sigma_iid`` ∝ 1/√M). Two standard
+    errors of that mean: ``se_iid`` from the i.i.d. σ (an upper estimate: the contacts of one
+    sphere spread around it, so their normals are anti-correlated and the states scatter less
+    than σ says), and ``se_scatter`` from the states' own scatter about the mean (χ²/dof times
+    the i.i.d. variance), whose bound takes Student's t with n − 1 degrees of freedom.
 
     Returns
     -------
     dict
-        ``n``, ``mean``, ``se``, ``chi2_dof``, ``upper95``.
+        ``n``, ``mean``, ``chi2_dof``, ``se_iid``, ``se_scatter``, ``upper_iid``,
+        ``upper_scatter`` (the ``level`` upper bounds of |E ε_iso|: |mean| + z·se_iid and
+        |mean| + t·se_scatter).
     """
+    from scipy import stats
     eps, sig = [], []
     for (pk, prep, _), v in end_values(series).items():
         if pk == "iso" and prep == preparation:
@@ -177,10 +182,15 @@ def isotropic_bound(series, preparation="handover", z95=1.959964):
     if not eps:
         raise MissingInput(f"no isotropic {preparation} state")
     eps, w = np.array(eps), 1.0 / np.array(sig) ** 2
+    n = len(eps)
     m = float(np.sum(w * eps) / np.sum(w))
-    chi2 = float(np.sum(w * (eps - m) ** 2) / max(1, len(eps) - 1))
-    se = float(np.sqrt(1.0 / np.sum(w)) * np.sqrt(max(1.0, chi2)))
-    return dict(n=len(eps), mean=m, se=se, chi2_dof=chi2, upper95=abs(m) + z95 * se)
+    chi2 = float(np.sum(w * (eps - m) ** 2) / (n - 1)) if n > 1 else float("nan")
+    se_iid = float(np.sqrt(1.0 / np.sum(w)))
+    se_sc = se_iid * float(np.sqrt(chi2)) if n > 1 else float("nan")
+    q = 0.5 + 0.5 * level
+    return dict(n=n, mean=m, chi2_dof=chi2, se_iid=se_iid, se_scatter=se_sc,
+                upper_iid=abs(m) + float(stats.norm.ppf(q)) * se_iid,
+                upper_scatter=abs(m) + float(stats.t.ppf(q, n - 1)) * se_sc if n > 1 else float("nan"))
 
 
 def summary_lines(series):
@@ -194,9 +204,10 @@ def summary_lines(series):
         b = isotropic_bound(series)
     except MissingInput:
         return lines
-    lines.append(f"isotropic, all N pooled: ε = {b['mean']:+.4f} ± {b['se']:.4f} (n = {b['n']}, χ²/dof = "
-                 f"{b['chi2_dof']:.2f}); 95 % upper bound of |ε_iso| {b['upper95']:.4f}, ten times it "
-                 f"{10 * b['upper95']:.3f}")
+    lines.append(f"isotropic, all N pooled (n = {b['n']}): ε = {b['mean']:+.4f} ± {b['se_iid']:.4f} (i.i.d. normals) "
+                 f"or ± {b['se_scatter']:.4f} (the states' scatter, χ²/dof = {b['chi2_dof']:.2f}); 95 % upper bound "
+                 f"of |ε_iso| {b['upper_iid']:.4f} or {b['upper_scatter']:.4f}; ten times it "
+                 f"{10 * b['upper_iid']:.3f} or {10 * b['upper_scatter']:.3f}")
     return lines
 
 

@@ -120,15 +120,17 @@ def test_end_values_and_the_isotropic_bound():
     sig = 1 / (2 * np.sqrt(1000))
     assert v[("iso", "handover", "2000")]["sigma_iid"] == pytest.approx([sig] * 3)
     b = fig4.isotropic_bound(s)
-    # equal σ: the plain mean; scatter (SD 0.01) below σ = 0.0158, so no inflation: SE = σ/√3
+    # equal σ: the plain mean; i.i.d. error σ/√3; the scatter (SD 0.01) scales it by √(χ²/dof)
     assert b["n"] == 3 and b["mean"] == pytest.approx(0.0, abs=1e-12)
     assert b["chi2_dof"] == pytest.approx(1e-4 / sig ** 2)
-    assert b["se"] == pytest.approx(sig / np.sqrt(3)) and b["upper95"] == pytest.approx(1.959964 * sig / np.sqrt(3))
-    # a larger state (4x the contacts, half the σ) weighs 4x; states that scatter more than σ inflate the SE
+    assert b["se_iid"] == pytest.approx(sig / np.sqrt(3)) and b["upper_iid"] == pytest.approx(1.959964 * sig / np.sqrt(3))
+    assert b["se_scatter"] == pytest.approx(0.01 / np.sqrt(3))
+    assert b["upper_scatter"] == pytest.approx(4.302653 * 0.01 / np.sqrt(3), rel=1e-6)   # t(0.975, 2 dof)
+    # a larger state (4x the contacts, half the σ) weighs 4x
     s2 = [_end_state("iso", 2000, 1, 0.05, 5.0), _end_state("iso", 8000, 1, -0.05, 5.0)]
     b2 = fig4.isotropic_bound(s2)
     assert b2["mean"] == pytest.approx((0.05 - 4 * 0.05) / 5)
-    assert b2["chi2_dof"] > 1 and b2["se"] > np.sqrt(1 / (1 / sig ** 2 + 4 / sig ** 2))
+    assert b2["se_iid"] == pytest.approx(np.sqrt(1 / (1 / sig ** 2 + 4 / sig ** 2)))
     lines = fig4.summary_lines(s)
     assert any("95 % upper bound" in t for t in lines) and any("aniso" in t and "+0.0400" in t for t in lines)
     with pytest.raises(Exception, match="no isotropic"):
