@@ -132,6 +132,11 @@ class TriaxialConfig:
         Steps between two records of the confinement path (``confine_*`` series: p, φ,
         Z, ε, sliding fraction, mobilised friction); a multiple of ``control_every``; the
         first control tick and the confined state are always recorded; 0 records nothing.
+    confine_ramp_steps : int
+        0 (default): the wall goals are set to −P at once (a stress step; the servo loads
+        within ~50 steps and the packing settles after). > 0: they go geometrically from
+        the compressed state's mean pressure (its last record) to P over this many steps,
+        a slow isotropic loading whose path the confinement record follows.
     boundary : {"walls", "periodic"}
         The boundary of the compressed scene (:data:`yade_scripts.layout.BOUNDARIES`): six
         walls (TriaxialStressController) or the periodic cell
@@ -177,6 +182,7 @@ class TriaxialConfig:
     min_coordination: float = 2.0
     boundary: str = "walls"
     confine_record_every: int = 50
+    confine_ramp_steps: int = 0
 
     def __post_init__(self):
         if self.model is None:  # the compressed product's
@@ -198,6 +204,13 @@ class TriaxialConfig:
         if not isinstance(cre, (int, np.integer)) or cre < 0 or cre % self.control_every:
             raise PRM.ParameterError(f"CONFINE_RECORD_EVERY={cre!r}: allowed 0 (no confinement record) or a "
                                      f"positive multiple of control_every = {self.control_every} steps")
+        ramp = self.confine_ramp_steps
+        if not isinstance(ramp, (int, np.integer)) or not 0 <= ramp <= self.confine_max_steps // 2:
+            raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp!r}: allowed 0 (a step to P) to "
+                                     f"{self.confine_max_steps // 2} (half the confinement's step limit)")
+        if ramp and self.preparation == "none":
+            raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp}: a ramp starts from a prepared state's pressure; "
+                                     f"a packing tested as it is (PREP=none) has none")
         if self.preparation == "none":
             from yade_scripts import packing_check
             packing_check.check(self.compressed, periodic=self.periodic)   # before any step
@@ -222,15 +235,32 @@ class Confine(Phase):
         self.last_ub = float("nan")
 
     def setup(self):
-        P = self.cfg.P
-        self.st.walls.drive(self.O, (True, True, True), (-P, -P, -P))
+        m = self.st.meta
+        if self.cfg.confine_ramp_steps and "confine_ramp_start" not in m:   # kept over a resume
+            m["confine_ramp_start"] = int(self.O.iter)
+            m["confine_p_start"] = _input_pressure(self.cfg.compressed)
+        g = -self.goal()
+        self.st.walls.drive(self.O, (True, True, True), (g, g, g))
         self.start = self.O.iter
         if "confine_L0" not in self.st.meta:   # the compressed state's box (kept over a resume)
             faces = self.st.walls.faces(self.O)
             self.st.meta["confine_L0"] = (faces[:, 1] - faces[:, 0]).tolist()
 
+    def goal(self):
+        """The mean-pressure goal now [Pa]: P, or on the ramp p_start (P/p_start)^(n/ramp)."""
+        cfg, m = self.cfg, self.st.meta
+        if not cfg.confine_ramp_steps:
+            return cfg.P
+        x = (self.O.iter - m["confine_ramp_start"]) / cfg.confine_ramp_steps
+        p0 = m["confine_p_start"]
+        return cfg.P if x >= 1.0 else p0 * (cfg.P / p0) ** max(0.0, x)
+
     def tick(self):
         st, cfg = self.st, self.cfg
+        ramping = bool(cfg.confine_ramp_steps) and self.O.iter - st.meta["confine_ramp_start"] <= cfg.confine_ramp_steps
+        if ramping:
+            g = -self.goal()
+            st.walls.set_goals(self.O, (g, g, g))
         sig = st.walls.stress(self.O)
         d = -np.diagonal(sig)
         self.err = float(np.max(np.abs(d - cfg.P)) / cfg.P)
@@ -238,7 +268,8 @@ class Confine(Phase):
         n = self.O.iter - self.start
         if n % (10 * self.every) == 0:
             st.check_energy()
-        if n % (10 * self.every) == 0 and n >= cfg.confine_min_steps and self.err < cfg.confine_tol:
+        if (n % (10 * self.every) == 0 and n >= cfg.confine_min_steps and not ramping
+                and self.err < cfg.confine_tol):
             from yade import utils
             self.last_ub = ub = utils.unbalancedForce()
             if ub < cfg.ub_tol:
@@ -393,6 +424,7 @@ class TriaxialStage(Stage):
                "dt_safety": cfg.dt_safety, "damping": cfg.damping, "record_strain": cfg.record_strain,
                "max_strain": cfg.max_strain, "plateau_margin": cfg.plateau_margin,
                "control_every": cfg.control_every, "confine_record_every": cfg.confine_record_every,
+               "confine_ramp_steps": cfg.confine_ramp_steps,
                "p_tol": cfg.p_tol, "p_gain": cfg.p_gain,
                "mu": self.meta["mu"], "gravity": 0.0, "mean_diameter": d, "density": rho,
                "input": os.path.abspath(self.src), "vtk_strains": list(cfg.vtk) or "none",
@@ -634,6 +666,21 @@ def _detect(name, O, src):
         raise PRM.ParameterError(f"BOUNDARY={name}: {src} does not have that boundary ({e})") from None
 
 
+def _input_pressure(path):
+    """Mean pressure [Pa] of the last record of the compressed product beside ``path``."""
+    h5 = path if path.endswith(".h5") else path[: -len(".yade.gz")] + ".h5"
+    from postprocess.h5md import Product
+    try:
+        with Product(h5) as p:
+            p0 = float(p.series("mean_pressure")[2][-1])
+    except (FileNotFoundError, KeyError, IndexError) as e:
+        raise PRM.ParameterError(f"CONFINE_RAMP_STEPS: the ramp starts from the compressed state's pressure, "
+                                 f"and {h5} has none ({e})") from None
+    if not p0 > 0:
+        raise PRM.ParameterError(f"CONFINE_RAMP_STEPS: the compressed state {h5} has p = {p0} Pa; a ramp needs p > 0")
+    return p0
+
+
 def _input_model(path):
     h5 = path if path.endswith(".h5") else path[: -len(".yade.gz")] + ".h5"
     if os.path.exists(h5):
@@ -780,6 +827,9 @@ def main(argv=None):
     ap.add_argument("--control-every", type=int, default=10)
     ap.add_argument("--confine-record-every", type=int, default=50,
                     help="steps between records of the confinement path (0: none; default %(default)s)")
+    ap.add_argument("--confine-ramp-steps", type=int, default=0,
+                    help="steps of a geometric ramp of the confining goal from the compressed state's p to P "
+                         "(0: a step to P, default)")
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
     ap.add_argument("--progress-seconds", type=float, default=10.0)
@@ -804,7 +854,7 @@ def main(argv=None):
                      preparation=a.prep, rotations=a.rotations, periodic=a.periodic, mu=a.mu, boundary=a.boundary,
                      model=a.model, dt_safety=a.dt_safety, damping=a.damping, record_strain=a.record_strain,
                      max_strain=a.max_strain, plateau_margin=a.plateau_margin, control_every=a.control_every,
-                     confine_record_every=a.confine_record_every, vtk=vtk, checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
+                     confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps, vtk=vtk, checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     return exit_status("triaxial", run)
 
 def _run_batch_line(row, a):

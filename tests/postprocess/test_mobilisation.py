@@ -1,6 +1,7 @@
 """Mobilised friction: the statistics (known distributions), the confinement record's pure part,
 the reader of the confinement path (and of products made before it), the EMT's prediction."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -165,3 +166,29 @@ def test_emt_slides_exactly_beyond_its_threshold():
     assert above.sliding_fraction > 0.0 and above.p1 == 0.0
     assert below.eps_star[1] == pytest.approx(0.371019, abs=1e-6)
 
+
+
+# ---- the figure ---------------------------------------------------------------------------
+def test_fig_sliding_draws_the_table(tmp_path, capsys):
+    import matplotlib
+    matplotlib.use("Agg")
+    from postprocess.figures import fig_sliding
+    from postprocess.figures._common import lines_by_gid
+    new, old = str(tmp_path / "new.h5"), str(tmp_path / "old.h5")
+    true = _write_confined(new)
+    write_triaxial(old, P=800e3, packing="iso", fabric_eps0=0.0)
+    rows = MOB.table([new, old])
+    fig = fig_sliding.make_figure(rows)
+    lines = lines_by_gid(fig)
+    x, y = lines["path-aniso-s2-P1600"]
+    np.testing.assert_allclose(x, true["p"] / 1e3)                       # p in kPa on the axis
+    np.testing.assert_allclose(y, true["sl"])
+    np.testing.assert_allclose(lines["mob-aniso-s2-P1600"][1], true["m"])
+    xc, yc = lines["confined-iso"]
+    assert list(yc) == [0.0] and xc[0] == pytest.approx(800.0)           # the old product's confined state
+    assert "emt-aniso" in lines and "emt-iso" in lines
+    out = str(tmp_path / "t.csv")
+    assert fig_sliding.main([new, old, "--export", out, "--out", str(tmp_path / "f")]) == 0
+    assert os.path.exists(out) and os.path.exists(str(tmp_path / "f.png"))
+    assert fig_sliding.main(["--table", str(tmp_path / "none.csv"), "--out", str(tmp_path / "g")]) == 0
+    assert "skipped" in capsys.readouterr().err

@@ -53,3 +53,33 @@ def test_bad_confine_record_every_is_refused_before_any_work(compressed, tmp_pat
         with pytest.raises(ParameterError, match="CONFINE_RECORD_EVERY"):
             TriaxialConfig(compressed, str(tmp_path / "t.h5"), 800e3, confine_record_every=bad).validate()
     TriaxialConfig(compressed, str(tmp_path / "t.h5"), 800e3, confine_record_every=0).validate()
+
+
+def test_ramped_confinement_follows_its_geometric_goal(compressed, lab):
+    from yade_scripts.triaxial import run_triaxial
+    out = str(lab / "triax_ramp.h5")
+    P, ramp = 800e3, 2000
+    run_triaxial(compressed, out, P, inertial_number=1e-3, max_strain=1e-3, record_strain=5e-5, quiet=True,
+                 confine_ramp_steps=ramp, confine_record_every=100)
+    with Product(compressed) as c:
+        p0 = float(c.series("mean_pressure")[2][-1])
+    with Product(out) as p:
+        step, _, pc = p.series("confine_mean_pressure")
+        prm, s = p.parameters, p.summary
+    assert prm["confine_ramp_steps"] == ramp
+    x = (step - step[0]) / ramp
+    on = (x > 0.1) & (x < 1.0)
+    goal = p0 * (P / p0) ** x[on]
+    # the servo tracks the slow goal: within 15 % of it all along the ramp (three decades of p)
+    np.testing.assert_allclose(pc[on], goal, rtol=0.15)
+    assert np.all(np.diff(pc[on]) > 0)
+    assert s["confine_steps"] >= ramp and abs(pc[-1] - P) < 0.01 * P
+
+
+def test_bad_ramp_is_refused(compressed, tmp_path):
+    from yade_scripts.params import ParameterError
+    from yade_scripts.triaxial import TriaxialConfig
+    with pytest.raises(ParameterError, match="CONFINE_RAMP_STEPS"):
+        TriaxialConfig(compressed, str(tmp_path / "t.h5"), 800e3, confine_ramp_steps=10 ** 6).validate()
+    with pytest.raises(ParameterError, match="CONFINE_RAMP_STEPS"):
+        TriaxialConfig(compressed, str(tmp_path / "t.h5"), 800e3, confine_ramp_steps=-1).validate()

@@ -1,0 +1,108 @@
+"""Sliding and mobilised friction of the contacts during the isotropic confinement, against p.
+
+Left: the sliding fraction (|f_t| = μ f_n) along each recorded confinement from the compressed
+state (lines), and at the end of every triaxial product's confinement (markers, the shear's
+first record: every seed and pressure). Right: the mean mobilised friction m = |f_t|/(μ f_n)
+(solid) and the fraction of contacts with m ≥ 0.9 (dashed) along the recorded paths. Beside
+them the EMT's consolidation at the packings' ε (dotted: the affine solver's values, the same
+at every p; its first-sliding pressure p₁ is ∞ below ε* = 0.371, docs/emt.md §4).
+
+    python -m postprocess.figures.fig_sliding [--table docs/figures/fig_sliding.csv]
+    python -m postprocess.figures.fig_sliding RUN.h5 ... --export docs/figures/fig_sliding.csv
+
+The table (:data:`postprocess.schema.SLIDING_TABLE`) is :func:`postprocess.mobilisation.table`'s.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from postprocess import mobilisation as MOB
+from postprocess.figures import style
+from postprocess.figures._common import MissingInput, parser, run_main
+
+TABLE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                     "docs", "figures", "fig_sliding.csv")
+
+
+def make_figure(rows):
+    """The two panels from the table's rows (gids: ``path-<packing>-s<seed>-P<kPa>``,
+    ``confined-<packing>``, ``emt-<packing>``, ``mob-…``, ``above090-…``)."""
+    if not rows:
+        raise MissingInput("empty sliding table")
+    fig, (ax, axm) = style.figure(width=style.DOUBLE_WIDTH, aspect=0.4, ncols=2)
+    paths = {}
+    for r in rows:
+        if r["source"] == "confinement":
+            paths.setdefault((r["packing"], r["seed"], r["P_Pa"]), []).append(r)
+    labelled = set()
+    for (pk, seed, P), rr in sorted(paths.items()):
+        st = style.packing_style(pk)
+        p = style.kpa([x["p_Pa"] for x in rr])
+        lab = None if pk in labelled else f"{st['label']}: confinement path (seed {seed})"
+        labelled.add(pk)
+        tag = f"{pk}-s{seed}-P{P / 1e3:g}"
+        ax.plot(p, [x["sliding_fraction"] for x in rr], "-", color=st["color"], lw=0.7, alpha=0.8, label=lab,
+                gid=f"path-{tag}")
+        ax.plot(p[-1:], [rr[-1]["sliding_fraction"]], "x", color=st["color"], ms=3)
+        axm.plot(p, [x["mobilisation_mean"] for x in rr], "-", color=st["color"], lw=0.7,
+                 label=None if f"m{pk}" in labelled else f"{st['label']}: mean m", gid=f"mob-{tag}")
+        axm.plot(p, [x["mobilisation_above_090"] for x in rr], "--", color=st["color"], lw=0.7,
+                 label=None if f"m{pk}" in labelled else f"{st['label']}: fraction m ≥ 0.9", gid=f"above090-{tag}")
+        labelled.add(f"m{pk}")
+    for pk in sorted({r["packing"] for r in rows}):
+        st = style.packing_style(pk)
+        end = [r for r in rows if r["source"] == "confined" and r["packing"] == pk]
+        if end:
+            seeds = sorted({r["seed"] for r in end})
+            ax.plot(style.kpa([r["p_Pa"] for r in end]), [r["sliding_fraction"] for r in end], st["marker"],
+                    ls="none", mfc="none", color=st["color"], ms=3.5, gid=f"confined-{pk}",
+                    label=f"{st['label']}: end of confinement (seeds {', '.join(map(str, seeds))})")
+        for r in rows:
+            if r["source"] == "emt" and r["packing"] == pk:
+                ax.axhline(r["sliding_fraction"], color=st["color"], ls=":", lw=0.8, gid=f"emt-{pk}",
+                           label=f"EMT, ε = {r['fabric_eps']:.3f}: {r['sliding_fraction']:.2f} (p₁ = ∞)")
+                axm.axhline(r["mobilisation_mean"], color=st["color"], ls=":", lw=0.8, gid=f"emt-mob-{pk}",
+                            label=f"EMT, ε = {r['fabric_eps']:.3f}: mean m {r['mobilisation_mean']:.3f}")
+    for a in (ax, axm):
+        a.set_xscale("log")
+        a.set_xlabel(style.P_LABEL)
+        a.set_ylim(bottom=-0.01)
+        a.legend(fontsize="xx-small", frameon=False)
+    ax.set_ylabel("sliding fraction")
+    axm.set_ylabel(r"mobilised friction $m = |f_t|/(\mu f_n)$")
+    ax.set_title("contacts at the Coulomb limit, isotropic confinement", fontsize="small")
+    axm.set_title("mobilisation along the confinement", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def main(argv=None):
+    ap = parser("python -m postprocess.figures.fig_sliding", __doc__.splitlines()[0], "fig_sliding")
+    ap.add_argument("products", nargs="*", help="triaxial products (.h5)")
+    ap.add_argument("--table", default=TABLE, help=f"the CSV table drawn when no product is given (default {TABLE})")
+    ap.add_argument("--export", metavar="CSV", help="write the products' table there, then draw")
+    ns = ap.parse_args(argv)
+
+    def build(ns):
+        if ns.products:
+            rows = MOB.table(ns.products)
+            if ns.export:
+                MOB.write_csv(rows, ns.export)
+                print(f"fig_sliding: wrote {ns.export}")
+        else:
+            if ns.export:
+                raise MissingInput("--export needs triaxial products")
+            if not os.path.exists(ns.table):
+                raise MissingInput(f"no table {ns.table}")
+            rows = MOB.read_csv(ns.table)
+        print("\n".join(MOB.summary_lines(rows)))
+        return make_figure(rows)
+
+    return run_main("fig_sliding", build, ns)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
