@@ -61,6 +61,8 @@ class Path:
     seed : int
     P : float
         Confining pressure the product was confined to [Pa].
+    ramp_steps : int
+        Steps of its ramp of the confining goal (0: a step to P).
     step : ndarray
     p, sliding_fraction, mobilisation_mean, above_090, above_099, solid_fraction,
     coordination, fabric_eps, strain_v : ndarray
@@ -71,6 +73,7 @@ class Path:
     packing: str
     seed: int
     P: float
+    ramp_steps: int
     step: np.ndarray
     p: np.ndarray
     sliding_fraction: np.ndarray
@@ -87,7 +90,8 @@ def _identity(pr):
     prm = pr.parameters
     if prm.get("kind") != "triaxial":
         raise ValueError(f"{pr.path}: a {prm.get('kind')!r} product, not a triaxial one")
-    return str(prm.get("packing", "unknown")), int(prm.get("seed", -1)), float(prm["P"])
+    return (str(prm.get("packing", "unknown")), int(prm.get("seed", -1)), float(prm["P"]),
+            int(prm.get("confine_ramp_steps", 0)))
 
 
 def confinement_path(path):
@@ -100,7 +104,7 @@ def confinement_path(path):
         ``confine_record_every = 0``).
     """
     with Product(path) as pr:
-        packing, seed, P = _identity(pr)
+        ident = _identity(pr)
         if not pr.has("confine_mean_pressure"):
             raise NoConfinementRecord(f"{path}: no confinement path recorded (a product made before the "
                                       f"confine_* series, or with confine_record_every = 0); its confined "
@@ -108,14 +112,14 @@ def confinement_path(path):
         step = pr.series("confine_mean_pressure")[0]
         got = {f: pr.series(k)[2] for k, f in CONFINE_SERIES.items()}
         strain = pr.series("confine_strain")[2]
-    return Path(packing, seed, P, step, strain_v=-np.sum(strain, axis=1), **got)
+    return Path(*ident, step, strain_v=-np.sum(strain, axis=1), **got)
 
 
 def confined_state(path):
     """The confined state of any triaxial product: the shear's first record (:class:`Path`
     of one row; the mobilisation, not recorded there, is NaN)."""
     with Product(path) as pr:
-        packing, seed, P = _identity(pr)
+        ident = _identity(pr)
         if not pr.has("sliding_fraction"):
             raise NoConfinementRecord(f"{path}: no shear record (sliding_fraction) to read the confined state from")
         step = pr.series("sliding_fraction")[0][:1]
@@ -123,7 +127,7 @@ def confined_state(path):
                                                   ("solid_fraction", "solid_fraction"),
                                                   ("coordination", "coordination"), ("fabric_eps", "fabric_eps"))}
     nan = np.full(1, np.nan)
-    return Path(packing, seed, P, step, mobilisation_mean=nan, above_090=nan, above_099=nan, strain_v=nan, **one)
+    return Path(*ident, step, mobilisation_mean=nan, above_090=nan, above_099=nan, strain_v=nan, **one)
 
 
 @dataclass(frozen=True)
@@ -175,7 +179,7 @@ def _rows(path, source):
     out = []
     for k in range(len(path.step)):
         out.append({"source": source, "packing": path.packing, "seed": path.seed, "P_Pa": path.P,
-                    "step": int(path.step[k]), "p_Pa": float(path.p[k]),
+                    "confine_ramp_steps": path.ramp_steps, "step": int(path.step[k]), "p_Pa": float(path.p[k]),
                     "sliding_fraction": float(path.sliding_fraction[k]),
                     "mobilisation_mean": float(path.mobilisation_mean[k]),
                     "mobilisation_above_090": float(path.above_090[k]),
@@ -190,11 +194,16 @@ def table(paths, mu=0.2, nu=0.2):
 
     Every product gives its confined state (source ``confined``); a product with the
     confinement path gives its records too (``confinement``); each packing gets the EMT's
-    prediction at its products' mean ε (``emt``, p_Pa NaN: the same at every p).
+    prediction at its products' mean ε (``emt``, p_Pa NaN: the same at every p). A record
+    given twice (the same run's product in two places) is kept once.
     """
-    rows, eps = [], {}
+    rows, eps, seen = [], {}, set()
     for f in paths:
         c = confined_state(f)
+        key = (c.packing, c.seed, c.P, c.ramp_steps, int(c.step[0]))
+        if key in seen:
+            continue
+        seen.add(key)
         rows += _rows(c, "confined")
         eps.setdefault(c.packing, []).append(float(c.fabric_eps[0]))
         try:
@@ -203,7 +212,8 @@ def table(paths, mu=0.2, nu=0.2):
             pass
     for packing, e in sorted(eps.items()):
         pr = emt_prediction(float(np.mean(e)), mu=mu, nu=nu)
-        rows.append({"source": "emt", "packing": packing, "seed": -1, "P_Pa": float("nan"), "step": -1,
+        rows.append({"source": "emt", "packing": packing, "seed": -1, "P_Pa": float("nan"), "confine_ramp_steps": -1,
+                     "step": -1,
                      "p_Pa": float("nan"), "sliding_fraction": pr.sliding_fraction,
                      "mobilisation_mean": pr.mobilisation_mean, "mobilisation_above_090": pr.above_090,
                      "mobilisation_above_099": pr.above_099, "solid_fraction": float("nan"),
@@ -242,22 +252,22 @@ def summary_lines(rows):
     out = []
     by = {}
     for r in rows:
-        if r["source"] == "confined":
+        if r["source"] == "confined" and r["confine_ramp_steps"] == 0:
             by.setdefault((r["packing"], r["P_Pa"]), []).append(r["sliding_fraction"])
     for (pk, P), v in sorted(by.items()):
         v = np.asarray(v)
         se = v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else float("nan")
-        out.append(f"confined  {pk:6s} P = {P / 1e3:6g} kPa: sliding fraction {v.mean():.3f} ± {se:.3f} "
-                   f"(n = {len(v)} seeds)")
+        out.append(f"confined  {pk:6s} P = {P / 1e3:6g} kPa: sliding fraction {v.mean():.3f} ± {se:.3f} (SE), "
+                   f"n = {len(v)} seeds")
     paths = {}
     for r in rows:
         if r["source"] == "confinement":
-            paths.setdefault((r["packing"], r["seed"], r["P_Pa"]), []).append(r)
-    for (pk, seed, P), rr in sorted(paths.items()):
+            paths.setdefault((r["packing"], r["seed"], r["P_Pa"], r["confine_ramp_steps"]), []).append(r)
+    for (pk, seed, P, ramp), rr in sorted(paths.items()):
         s = np.array([x["sliding_fraction"] for x in rr])
         m = np.array([x["mobilisation_mean"] for x in rr])
         a9 = np.array([x["mobilisation_above_090"] for x in rr])
-        out.append(f"path      {pk:6s} s{seed} P = {P / 1e3:6g} kPa ({len(rr)} records, p {rr[0]['p_Pa'] / 1e3:.0f} → "
+        out.append(f"path      {pk:6s} s{seed} P = {P / 1e3:6g} kPa, ramp {ramp} steps ({len(rr)} records, p {rr[0]['p_Pa'] / 1e3:.0f} → "
                    f"{rr[-1]['p_Pa'] / 1e3:.0f} kPa): sliding {s[0]:.3f} → {s[-1]:.3f} (max {s.max():.3f}), "
                    f"mean m {m[0]:.3f} → {m[-1]:.3f}, m ≥ 0.9 {a9[0]:.3f} → {a9[-1]:.3f}")
     for r in rows:

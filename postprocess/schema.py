@@ -420,6 +420,8 @@ SLIDING_TABLE = (
     Column("packing", "1", "s", "packing: aniso | iso"),
     Column("seed", "1", "i", "packing seed (-1 for emt)"),
     Column("P_Pa", "Pa", "f", "pressure the product was confined to (NaN for emt)"),
+    Column("confine_ramp_steps", "1", "i", "steps of the product's ramp of the confining goal (0: a step to P, "
+           "and every product made before the ramp existed; -1 for emt)"),
     Column("step", "1", "i", "YADE step of the record (-1 for emt)"),
     Column("p_Pa", "Pa", "f", "mean pressure of the record, −tr σ/3 of the wall stress (NaN for emt: the same at every p)"),
     Column("sliding_fraction", "1", "f", "fraction of loaded particle contacts with |f_t| ≥ (1 − 1e-6) μ f_n"),

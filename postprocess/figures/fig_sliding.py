@@ -36,25 +36,26 @@ def make_figure(rows):
     paths = {}
     for r in rows:
         if r["source"] == "confinement":
-            paths.setdefault((r["packing"], r["seed"], r["P_Pa"]), []).append(r)
+            paths.setdefault((r["packing"], r["seed"], r["P_Pa"], r["confine_ramp_steps"]), []).append(r)
     labelled = set()
-    for (pk, seed, P), rr in sorted(paths.items()):
+    # the slow ramps (a quasi-static path in p) drawn over the steps to P (p jumps, the packing settles)
+    for (pk, seed, P, ramp), rr in sorted(paths.items(), key=lambda kv: (kv[0][3] > 0, kv[0])):
         st = style.packing_style(pk)
         p = style.kpa([x["p_Pa"] for x in rr])
-        lab = None if pk in labelled else f"{st['label']}: confinement path (seed {seed})"
-        labelled.add(pk)
-        tag = f"{pk}-s{seed}-P{P / 1e3:g}"
-        ax.plot(p, [x["sliding_fraction"] for x in rr], "-", color=st["color"], lw=0.7, alpha=0.8, label=lab,
-                gid=f"path-{tag}")
-        ax.plot(p[-1:], [rr[-1]["sliding_fraction"]], "x", color=st["color"], ms=3)
-        axm.plot(p, [x["mobilisation_mean"] for x in rr], "-", color=st["color"], lw=0.7,
-                 label=None if f"m{pk}" in labelled else f"{st['label']}: mean m", gid=f"mob-{tag}")
-        axm.plot(p, [x["mobilisation_above_090"] for x in rr], "--", color=st["color"], lw=0.7,
-                 label=None if f"m{pk}" in labelled else f"{st['label']}: fraction m ≥ 0.9", gid=f"above090-{tag}")
-        labelled.add(f"m{pk}")
+        how = f"ramp over {ramp} steps" if ramp else "step to P"
+        first = (pk, ramp > 0) not in labelled
+        labelled.add((pk, ramp > 0))
+        lw, alpha = (1.4, 1.0) if ramp else (0.6, 0.6)
+        tag = f"{pk}-s{seed}-P{P / 1e3:g}" + (f"-r{ramp}" if ramp else "")
+        ax.plot(p, [x["sliding_fraction"] for x in rr], "-", color=st["color"], lw=lw, alpha=alpha,
+                label=f"{st['label']}, seed {seed}: confinement, {how}" if first else None, gid=f"path-{tag}")
+        axm.plot(p, [x["mobilisation_mean"] for x in rr], "-", color=st["color"], lw=lw, alpha=alpha,
+                 label=f"{st['label']}: mean m, {how}" if first else None, gid=f"mob-{tag}")
+        axm.plot(p, [x["mobilisation_above_090"] for x in rr], "--", color=st["color"], lw=lw, alpha=alpha,
+                 label=f"{st['label']}: fraction m ≥ 0.9, {how}" if first else None, gid=f"above090-{tag}")
     for pk in sorted({r["packing"] for r in rows}):
         st = style.packing_style(pk)
-        end = [r for r in rows if r["source"] == "confined" and r["packing"] == pk]
+        end = [r for r in rows if r["source"] == "confined" and r["packing"] == pk and r["confine_ramp_steps"] == 0]
         if end:
             seeds = sorted({r["seed"] for r in end})
             ax.plot(style.kpa([r["p_Pa"] for r in end]), [r["sliding_fraction"] for r in end], st["marker"],

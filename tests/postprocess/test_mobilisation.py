@@ -192,3 +192,10 @@ def test_fig_sliding_draws_the_table(tmp_path, capsys):
     assert os.path.exists(out) and os.path.exists(str(tmp_path / "f.png"))
     assert fig_sliding.main(["--table", str(tmp_path / "none.csv"), "--out", str(tmp_path / "g")]) == 0
     assert "skipped" in capsys.readouterr().err
+
+
+def test_a_product_given_twice_is_counted_once(tmp_path):
+    new = str(tmp_path / "new.h5")
+    _write_confined(new)
+    once, twice = MOB.table([new]), MOB.table([new, new])
+    assert len(twice) == len(once) and all(r["confine_ramp_steps"] in (0, -1) for r in once)
