@@ -133,6 +133,20 @@ def run(camp, jobs=1, make="make", log=print):
     return C.states(camp), stop.is_set()
 
 
+def estimate_line(camp, jobs):
+    """The cost of what is still to run, before it starts: core-hours and wall time at ``jobs``
+    builds at a time, from the study's cost model (the estimate of ``make slurm DRY_RUN=1``)."""
+    from . import slurm
+    try:
+        state_lines, lines = slurm.plan(camp)
+        _, _, text = slurm.estimate(camp, state_lines, lines, {"CPUS": 1, "MAX_PARALLEL": jobs})
+    except Exception as e:  # an estimate is advice: a missing cost model must not stop the campaign
+        return f"no cost estimate ({type(e).__name__}: {e})"
+    summary = [ln.strip() for ln in text.splitlines() if ln.strip().startswith("campaign:")]
+    return ("estimate, " + summary[0].replace("MAX_PARALLEL", "JOBS").replace("campaign: ", "")
+            + " (cost model of docs/study.md; `make slurm DRY_RUN=1` itemises it)") if summary else "no cost estimate"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m yade_scripts.runner", description=__doc__.splitlines()[0])
     ap.add_argument("table", help="yade-batch table (TABLE)")
@@ -156,6 +170,7 @@ def main(argv=None):
         return 0
     print(f"runner: {a.table}: {len(camp.lines)} line(s), {len(camp.states)} prepared state(s), "
           f"JOBS={jobs}", flush=True)
+    print(f"runner: {estimate_line(camp, jobs)}", flush=True)
     sts, stopped = run(camp, jobs, a.make, log=lambda m: print(m, flush=True))
     print(C.format_states(camp, sts), flush=True)
     if stopped:

@@ -141,7 +141,7 @@ def test_the_dense_table_is_the_campaign_apart_from_its_preparation(in_tmp):
     assert by_kind(camp, "settled") == by_kind(dense, "settled")
     for kind in ("compressed", "triaxial"):
         assert not by_kind(camp, kind) & by_kind(dense, kind), kind
-    assert len(by_kind(dense, "compressed")) == 6 and len(by_kind(dense, "triaxial")) == 42
+    assert len(by_kind(dense, "compressed")) == 10 and len(by_kind(dense, "triaxial")) == 70
 
 
 def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
@@ -157,6 +157,7 @@ def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
     assert all(b[0] >= a[1] - 0.05 for a, b in zip(spans, spans[1:]))      # one at a time
     out = capsys.readouterr().out
     assert "JOBS=1" in out and "3 done" in out
+    assert "estimate, " in out and "core-hours" in out                     # the cost, before it starts
     assert B.main([TINY, "--make", fake_make]) == 0
     assert len(_calls(in_tmp)) == len(calls)                                # nothing rebuilt
 
