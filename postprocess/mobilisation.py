@@ -175,9 +175,12 @@ def emt_prediction(eps, mu=0.2, nu=0.2, p=8e5, n_consolidation=20):
                          float(r.sliding_fraction[i]), st["mean"], *st["above"])
 
 
-def _rows(path, source):
+def _rows(path, source, max_records=None):
     out = []
-    for k in range(len(path.step)):
+    n = len(path.step)
+    keep = range(n) if not max_records or n <= max_records else np.unique(
+        np.round(np.linspace(0, n - 1, int(max_records))).astype(int))      # evenly, first and last kept
+    for k in keep:
         out.append({"source": source, "packing": path.packing, "seed": path.seed, "P_Pa": path.P,
                     "confine_ramp_steps": path.ramp_steps, "step": int(path.step[k]), "p_Pa": float(path.p[k]),
                     "sliding_fraction": float(path.sliding_fraction[k]),
@@ -189,13 +192,14 @@ def _rows(path, source):
     return out
 
 
-def table(paths, mu=0.2, nu=0.2):
+def table(paths, mu=0.2, nu=0.2, max_records=None):
     """Rows of :data:`postprocess.schema.SLIDING_TABLE` from triaxial products.
 
     Every product gives its confined state (source ``confined``); a product with the
     confinement path gives its records too (``confinement``); each packing gets the EMT's
     prediction at its products' mean ε (``emt``, p_Pa NaN: the same at every p). A record
-    given twice (the same run's product in two places) is kept once.
+    given twice (the same run's product in two places) is kept once; ``max_records`` thins each
+    confinement path to that many records, evenly (its first and last kept).
     """
     rows, eps, seen = [], {}, set()
     for f in paths:
@@ -207,7 +211,7 @@ def table(paths, mu=0.2, nu=0.2):
         rows += _rows(c, "confined")
         eps.setdefault(c.packing, []).append(float(c.fabric_eps[0]))
         try:
-            rows += _rows(confinement_path(f), "confinement")
+            rows += _rows(confinement_path(f), "confinement", max_records)
         except NoConfinementRecord:
             pass
     for packing, e in sorted(eps.items()):
@@ -230,7 +234,7 @@ def write_csv(rows, path):
     names = [c.name for c in SLIDING_TABLE]
     w.writerow(names)
     for r in rows:
-        w.writerow([(f"{r[n]:.6g}" if isinstance(r[n], float) else r[n]) for n in names])
+        w.writerow([(f"{r[n]:.5g}" if isinstance(r[n], float) else r[n]) for n in names])
     atomic_write_text(path, buf.getvalue())
 
 
@@ -284,11 +288,14 @@ def main(argv=None):
     ap.add_argument("--csv", help="write the table there (docs/figures/fig_sliding.csv)")
     ap.add_argument("--mu", type=float, default=0.2, help="friction of the EMT's prediction (default %(default)s)")
     ap.add_argument("--nu", type=float, default=0.2, help="Poisson ratio of the EMT's prediction")
+    ap.add_argument("--max-records", type=int, default=None, help="thin each confinement path to this many records")
     a = ap.parse_args(argv)
+    if a.max_records is not None and a.max_records < 2:
+        ap.error(f"--max-records={a.max_records}: allowed ≥ 2 (the first and the last record)")
     bad = [p for p in a.products if p.endswith(".part")]
     if bad:
         ap.error(f"products: {bad[0]} is a running product (.part); give finished .h5 files")
-    rows = table(a.products, mu=a.mu, nu=a.nu)
+    rows = table(a.products, mu=a.mu, nu=a.nu, max_records=a.max_records)
     print("\n".join(summary_lines(rows)))
     if a.csv:
         write_csv(rows, a.csv)

@@ -45,10 +45,12 @@ def make_figure(rows):
         how = f"ramp over {ramp} steps" if ramp else "step to P"
         first = (pk, ramp > 0) not in labelled
         labelled.add((pk, ramp > 0))
-        lw, alpha = (1.4, 1.0) if ramp else (0.6, 0.6)
+        lw, alpha = (1.4, 1.0) if ramp else (0.5, 0.35)
         tag = f"{pk}-s{seed}-P{P / 1e3:g}" + (f"-r{ramp}" if ramp else "")
         ax.plot(p, [x["sliding_fraction"] for x in rr], "-", color=st["color"], lw=lw, alpha=alpha,
                 label=f"{st['label']}, seed {seed}: confinement, {how}" if first else None, gid=f"path-{tag}")
+        if not ramp and any(x["confine_ramp_steps"] > 0 for x in rows):
+            continue      # the mobilisation of a step to P is a transient at p ≈ P: the ramps show the path
         axm.plot(p, [x["mobilisation_mean"] for x in rr], "-", color=st["color"], lw=lw, alpha=alpha,
                  label=f"{st['label']}: mean m, {how}" if first else None, gid=f"mob-{tag}")
         axm.plot(p, [x["mobilisation_above_090"] for x in rr], "--", color=st["color"], lw=lw, alpha=alpha,
@@ -70,8 +72,8 @@ def make_figure(rows):
     for a in (ax, axm):
         a.set_xscale("log")
         a.set_xlabel(style.P_LABEL)
-        a.set_ylim(bottom=-0.01)
-        a.legend(fontsize="xx-small", frameon=False)
+        a.set_ylim(-0.01, 1.25 if a is ax else 1.0)
+        a.legend(fontsize="xx-small", frameon=False, loc="upper left")
     ax.set_ylabel("sliding fraction")
     axm.set_ylabel(r"mobilised friction $m = |f_t|/(\mu f_n)$")
     ax.set_title("contacts at the Coulomb limit, isotropic confinement", fontsize="small")
@@ -85,11 +87,12 @@ def main(argv=None):
     ap.add_argument("products", nargs="*", help="triaxial products (.h5)")
     ap.add_argument("--table", default=TABLE, help=f"the CSV table drawn when no product is given (default {TABLE})")
     ap.add_argument("--export", metavar="CSV", help="write the products' table there, then draw")
+    ap.add_argument("--max-records", type=int, default=60, help="records kept per confinement path (default %(default)s)")
     ns = ap.parse_args(argv)
 
     def build(ns):
         if ns.products:
-            rows = MOB.table(ns.products)
+            rows = MOB.table(ns.products, max_records=ns.max_records)
             if ns.export:
                 MOB.write_csv(rows, ns.export)
                 print(f"fig_sliding: wrote {ns.export}")

@@ -126,7 +126,7 @@ def test_table_csv_round_trip_and_emt_rows(tmp_path):
     for a, b in zip(rows, back):
         for k, v in a.items():
             if isinstance(v, float) and not math.isnan(v):
-                assert b[k] == pytest.approx(v, rel=1e-5), k
+                assert b[k] == pytest.approx(v, rel=1e-4), k
             elif not isinstance(v, float):
                 assert b[k] == v
     assert any("sliding" in line for line in MOB.summary_lines(back))
@@ -199,3 +199,5 @@ def test_a_product_given_twice_is_counted_once(tmp_path):
     _write_confined(new)
     once, twice = MOB.table([new]), MOB.table([new, new])
     assert len(twice) == len(once) and all(r["confine_ramp_steps"] in (0, -1) for r in once)
+    thin = [r for r in MOB.table([new], max_records=3) if r["source"] == "confinement"]
+    assert [r["step"] for r in thin] == [0, 30, 60]          # 7 records → first, middle, last
