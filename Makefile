@@ -66,6 +66,9 @@ $(call choice,PERIODIC,refuse walls)
 $(call choice,BOUNDARY,walls periodic)
 VTK     ?=
 TABLE   ?= yade_scripts/tables/fig8.table
+##   PAPER_TABLE  the campaign `make paper` runs: campaign.table (aniso, iso; 5 seeds; 7 pressures;
+##            2.1 core-hours here) or fig8.table (one seed, 0.4 core-hours)   (default campaign.table)
+PAPER_TABLE ?= yade_scripts/tables/campaign.table
 
 # Every product path comes from yade_scripts/layout.py (canonical parameter values, a user's
 # packing keyed by its content); RUNS is the output root.
@@ -286,6 +289,8 @@ LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci
 loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES
 	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI))
 	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
+	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
+	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
 figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
@@ -303,9 +308,9 @@ $(FIG_TABLES)/fig_dem_vs_emt.pdf: $(FIG_TABLES)/dem_vs_emt.csv postprocess/figur
 $(FIG_TABLES)/partition.csv $(FIG_TABLES)/dem_vs_emt.csv $(LOCI_CSVS):
 	@echo "$@ is missing: make loci writes the figures' tables from the runs under RUNS=$(RUNS)" >&2; exit 1
 
-paper: $(SETUP) ## run what is missing of the Fig. 8 sweep (yade_scripts/tables/fig8.table), then the tables (make loci) and the figures
+paper: $(SETUP) ## run what is missing of the Fig. 8 campaign (PAPER_TABLE), then the tables (make loci) and the figures
 	@# figures from whatever finished even if a job failed; the batch's failure is still the exit status
-	@$(MAKE) batch TABLE=yade_scripts/tables/fig8.table; status=$$?; $(MAKE) loci && $(MAKE) figures; exit $$status
+	@$(MAKE) batch TABLE=$(PAPER_TABLE); status=$$?; $(MAKE) loci && $(MAKE) figures; exit $$status
 
 batch: $(SETUP) ## run TABLE through make, JOBS builds at a time (each prepared state once; finished lines skipped); LINES=3,5-7
 	$(PY) -m yade_scripts.runner $(TABLE) --jobs "$(JOBS)" --make "$(MAKE)" $(if $(LINES),--lines $(LINES))

@@ -146,19 +146,22 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m postprocess.loci_measures", description=__doc__.splitlines()[0])
     ap.add_argument("--loci", default=loci.DEFAULT_OUT,
                     help="stem of the loci tables made by `make loci` (reads STEM_runs.csv; default results/loci)")
-    ap.add_argument("--min-P-kPa", type=float, default=0.0,
-                    help="leave out points below this confining pressure [kPa] (default: none)")
+    ap.add_argument("--min-P-kPa", type=float, nargs="+", default=[0.0],
+                    help="leave out points below this confining pressure [kPa]; several values: one set "
+                         "of rows each, in one table (default 0: none left out)")
     ap.add_argument("--out", default=None, help="CSV to write (default STEM_measures.csv)")
     a = ap.parse_args(argv)
-    if not (np.isfinite(a.min_P_kPa) and a.min_P_kPa >= 0):
-        ap.error(f"--min-P-kPa={a.min_P_kPa}: allowed a pressure >= 0 kPa")
-    rows = summarise(_runs_rows(a.loci), a.min_P_kPa * 1e3)
+    for v in a.min_P_kPa:
+        if not (np.isfinite(v) and v >= 0):
+            ap.error(f"--min-P-kPa={v:g}: allowed a pressure >= 0 kPa")
+    runs = _runs_rows(a.loci)
+    rows = [r for v in a.min_P_kPa for r in summarise(runs, v * 1e3)]
     if not rows:
         print(f"loci_measures: no usable run in {a.loci}_runs.csv", file=sys.stderr)
         return 1
     path = write_csv(rows, a.out or a.loci + "_measures.csv")
     print(f"curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
-          f"95 % intervals{'; P ≥ %g kPa' % a.min_P_kPa if a.min_P_kPa else ''}):")
+          f"95 % intervals; each row's pressures are listed):")
     print(format_rows(rows))
     print(f"wrote {path}")
     return 0
