@@ -8,7 +8,8 @@ only, and the figure says so). Lines per packing: q = M p (solid), q = M p + c (
 q = q_ref (p/p_ref)^b (dotted), with their 95 % intervals in the legend
 (:mod:`postprocess.locus_stats`). Panels: (a) q against p; (b) the residuals of q = M p;
 (c) q/p against log p, where the low pressures do not crowd the origin and a bent locus
-shows as a sloping q/p. The text line states N, seeds per point and the contact law.
+shows as a sloping q/p; beside the q_T-plateau points, small filled markers give the peak of q
+(the strength, seed mean and 95 % t interval), the yield measure that needs no onset. The text line states N, seeds per point and the contact law.
 
     python -m postprocess.figures.fig8 [--loci results/loci.h5] [--out figures/fig8]
     python -m postprocess.figures.fig8 --tables docs/figures    # from loci_{points,fits,curvature}.csv
@@ -111,6 +112,19 @@ def caption_line(pts, idx_all):
     return f"{n_txt}, {s} seed{'s' if seeds[-1] > 1 else ''} per point, {', '.join(laws)}\nbars: {bars}"
 
 
+def peak_points(pts, idx):
+    """Seed-mean peak q/p of points ``idx`` and its 95 % half-width (Student's t on the seed SE;
+    no interval for one seed), or None if the table has no peak column."""
+    if "peak_q_over_p" not in pts:
+        return None
+    from scipy import stats
+    v = np.asarray(pts["peak_q_over_p"][idx], float)
+    se = np.asarray(pts.get("peak_q_over_p_err", np.full(v.shape, np.nan))[idx], float)
+    n = np.asarray(pts["n_seeds"][idx], float)
+    hw = np.where(n >= 2, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * se, np.nan)
+    return (v, hw) if np.isfinite(v).any() else None
+
+
 def make_figure(tables, residuals=True):
     """Locus points, fits, residuals and q/p from loci tables (``postprocess.loci.read_hdf5``).
 
@@ -183,6 +197,13 @@ def make_figure(tables, residuals=True):
         cq = axl.errorbar(p, pts["q_over_p"][idx], yerr=qp_hw[idx], **mk)
         cq.lines[0].set_gid(f"qp:{suffix}")
         cq.lines[2][-1].set_gid(f"qpbar:{suffix}")
+        pk = peak_points(pts, idx)
+        if pk is not None:
+            cp = axl.errorbar(p, pk[0], yerr=pk[1], ls="none", marker=MARKERS.get(packing, "o"), ms=2.2,
+                              color=st["color"], mfc=st["color"], alpha=0.6, capsize=1.0, elinewidth=0.5,
+                              label=f"{name} — peak of q (strength)")
+            cp.lines[0].set_gid(f"qp_peak:{suffix}")
+            handles.append(cp)
     ax.set_xlim(0, style.kpa(pmax))
     ax.set_ylim(bottom=0)
     ax.set_ylabel(style.Q_LABEL)

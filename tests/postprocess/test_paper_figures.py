@@ -359,3 +359,26 @@ def test_emt_figures_1_2_and_the_run_figure_typeset(lab, tmp_path, monkeypatch):
     _no_literal_underscore(run)
     assert style.Q_DEF in run.axes[0].get_ylabel()
     plt.close("all")
+
+
+def test_fig8_shows_the_peak_beside_the_plateau(seeded):
+    """Panel (c) carries the peak of q per point (seed mean, 95 % t interval) beside the q_T plateau."""
+    from scipy import stats
+    tables = dict(seeded)
+    pts = dict(seeded["points"])
+    pts["peak_q_over_p"] = 1.2 * pts["q_over_p"]          # synthetic records have no peak: plant one
+    pts["peak_q_over_p_err"] = np.full(pts["q_over_p"].shape, 0.01)
+    tables["points"] = pts
+    fig = fig8.make_figure(tables)
+    L = lines_by_gid(fig)
+    for packing in ("aniso", "iso"):
+        sel = np.flatnonzero(pts["packing"] == packing)
+        px, qp = L[f"qp_peak:{packing}"]
+        np.testing.assert_allclose(px, kPa(pts["p_Pa"][sel]))
+        np.testing.assert_allclose(qp, pts["peak_q_over_p"][sel])
+        v, hw = fig8.peak_points(pts, sel)
+        np.testing.assert_allclose(hw, stats.t.ppf(0.975, 2) * pts["peak_q_over_p_err"][sel])
+    labels = [t.get_text() for t in fig.axes[2].get_legend().get_texts()]
+    assert "anisotropic — peak of q (strength)" in labels
+    assert "qp_peak:aniso" not in lines_by_gid(fig8.make_figure(seeded))   # no peak recorded: none drawn
+    plt.close("all")
