@@ -293,7 +293,7 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
-figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(FIG_TABLES)/fig_sliding.pdf ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
@@ -305,6 +305,10 @@ $(FIG_TABLES)/fig8.pdf: $(LOCI_CSVS) postprocess/figures/fig8.py $(FIG_COMMON) |
 $(FIG_TABLES)/fig_dem_vs_emt.pdf: $(FIG_TABLES)/dem_vs_emt.csv postprocess/figures/fig_dem_vs_emt.py \
   postprocess/figures/fig8.py postprocess/dem_vs_emt.py $(EMT_SRC) $(FIG_COMMON) | $(SETUP)
 	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig_dem_vs_emt
+# the sliding during the confinement: its table is written by fig_sliding --export from the products
+$(FIG_TABLES)/fig_sliding.pdf: $(FIG_TABLES)/fig_sliding.csv postprocess/figures/fig_sliding.py postprocess/mobilisation.py \
+  $(FIG_COMMON) | $(SETUP)
+	$(PY) -m postprocess.figures.fig_sliding --table $< --out $(FIG_TABLES)/fig_sliding
 $(FIG_TABLES)/partition.csv $(FIG_TABLES)/dem_vs_emt.csv $(LOCI_CSVS):
 	@echo "$@ is missing: make loci writes the figures' tables from the runs under RUNS=$(RUNS)" >&2; exit 1
 
