@@ -293,7 +293,7 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
-figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(FIG_TABLES)/fig_sliding.pdf ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
