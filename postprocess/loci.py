@@ -36,7 +36,8 @@ from . import locus_stats as LS
 from . import peak as PK
 from . import schema
 from .atomic import atomic_write
-from .plateau import DEFAULT_METHOD, METHODS, PlateauNotReached, detect_plateau, peak_yield, sliding_yield
+from .plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHODS, PlateauNotReached, detect_plateau, peak_yield,
+                      sliding_yield, strain_yield)
 from .runs import RUNS_DIR, TRIAXIAL_GLOB, find_triaxial, load_triaxial
 from .units import kPa
 
@@ -132,6 +133,11 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
             row.update(eps_q_sliding=sl.strain, p_sliding_Pa=sl.p, q_sliding_Pa=sl.q)
         except PlateauNotReached:
             pass
+    try:
+        fx = strain_yield(curves.eps_q, curves.q, curves.p)
+        row.update(eps_q_fixed=FIXED_STRAIN, p_fixed_Pa=fx.p, q_fixed_Pa=fx.q)
+    except PlateauNotReached:
+        row["eps_q_fixed"] = FIXED_STRAIN   # the record ends before it: NaN (p, q)
     return row
 
 

@@ -1,7 +1,7 @@
 """The curvature test of the yield loci under every yield measure a run records.
 
 The paper's yield point is where q_T (the tangential part of the paper's q) becomes constant
-(Sec. IV); :mod:`postprocess.loci` builds its loci. A run also records another measure of
+(Sec. IV); :mod:`postprocess.loci` builds its loci. A run also records other measures of
 the same locus, and a conclusion about curvature is only as good as its agreement across
 them:
 
@@ -11,6 +11,9 @@ them:
 ``peak``
     (p, q) at the peak of the paper's q over every control tick (:mod:`postprocess.peak`): the
     strength, not the initial yield, but defined without a detector's choice of onset.
+``fixed``
+    (p, q) at a fixed deviatoric strain, ε_q = 0.03 (:func:`postprocess.plateau.strain_yield`):
+    reached by every record, so comparable between runs whatever stopped them.
 
 The runs table's third measure, (p, q) where the sliding fraction first reaches a fixed
 threshold (:func:`postprocess.plateau.sliding_yield`, 0.1), is not used: after the default
@@ -21,7 +24,7 @@ is crossed at the first record at low P and measures the start state, not a yiel
 For each measure the runs table's (p, q) columns are replaced by that measure's and the
 points, fits and curvature tests of :mod:`postprocess.loci` are run unchanged (seed means,
 95 % intervals, weighted power law q = q_ref (p/p_ref)^b and its test of b = 1, the per-seed
-b's). The peak measure carries no within-run error: its points' intervals come
+b's). The peak and fixed measures carry no within-run error: their points' intervals come
 from the seed scatter alone, and a per-seed fit weights its points equally, its errors scaled
 by the residual scatter (:func:`postprocess.locus_stats.fit_power`, the χ² rule).
 
@@ -47,6 +50,7 @@ from . import loci
 MEASURES = {
     "plateau": ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa", "onset of the q_T plateau (the paper's yield)"),
     "peak": ("p_peak_Pa", "q_peak_Pa", None, None, "peak of the paper's q (strength)"),
+    "fixed": ("p_fixed_Pa", "q_fixed_Pa", None, None, "q/p at a fixed deviatoric strain (0.03)"),
 }
 #: relative within-run error given to a measure that has none: a floor far below the seed
 #: scatter, so that the seed SD and the fit residuals make the intervals (see module docstring)

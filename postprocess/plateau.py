@@ -76,7 +76,7 @@ class YieldPoint:
     Attributes
     ----------
     criterion : str
-        ``"plateau:<method>"``, ``"peak"`` or ``"sliding:<fraction>"``.
+        ``"plateau:<method>"``, ``"peak"``, ``"sliding:<fraction>"`` or ``"strain:<ε_q>"``.
     index : int
         Record index of the yield point (onset of the plateau, peak, ...).
     strain : float
@@ -1064,6 +1064,45 @@ def peak_yield(x, q, p=None, window=None, min_drop=0.02):
         raise PlateauNotReached(f"q still increasing or flat at the end of the record (maximum "
                                 f"{n - i} records before the end, drop after it {drop:.1%} "
                                 f"< {min_drop:.0%})", res)
+    return res
+
+
+#: deviatoric strain of the fixed-strain yield measure, and the half-width of its window:
+#: every record of the default shear reaches it (the live stop ends records at ε_q ≥ 0.034)
+FIXED_STRAIN = 0.03
+FIXED_HALF_WIDTH = 0.005
+
+
+def strain_yield(x, q, p, at=FIXED_STRAIN, half=FIXED_HALF_WIDTH):
+    """(p, q) at a fixed deviatoric strain: the means of the records with |x − at| ≤ ``half``.
+
+    A strength comparable between runs whatever stopped them and whatever the detector
+    makes of the onset: on loose samples q_T starts at its level and the plateau onset is
+    ill-defined, while q/p keeps rising (docs/loci.md).
+
+    Parameters
+    ----------
+    x : array_like
+        Deviatoric strain from the shear's start.
+    q, p : array_like
+        The paper's q and the mean pressure [Pa].
+    at, half : float
+        Strain of the measure and half-width of its window.
+
+    Raises
+    ------
+    PlateauNotReached
+        If the record ends before ``at`` or has no record in the window.
+    """
+    x, q, p = (np.asarray(a, float) for a in (x, q, p))
+    m = (np.abs(x - at) <= half) & np.isfinite(q) & np.isfinite(p)
+    if x.size == 0 or np.nanmax(x) < at or not m.any():
+        end = float(np.nanmax(x)) if x.size else float("nan")
+        raise PlateauNotReached(f"the record ends at ε_q = {end:.4g}, before the fixed strain {at:g}", None)
+    i = int(np.flatnonzero(m)[0])
+    res = YieldPoint(criterion=f"strain:{at:g}", index=i, strain=float(np.mean(x[m])),
+                     value=float(np.mean(q[m])), stderr=np.nan, end_index=len(x))
+    res.p, res.q = float(np.mean(p[m])), float(np.mean(q[m]))
     return res
 
 

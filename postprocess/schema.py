@@ -183,8 +183,8 @@ def series_path(group: str, name: str) -> str:
 
 #: 2: compaction_end column (a sweep key) added; 3: preparation, packing_id and rotations keys, peak columns
 #: from the shear's control ticks; 5: boundary key (walls | periodic); 6: 95 % intervals (points, fits),
-#: fabric_eps0, curvature and trend tables (postprocess.locus_stats)
-LOCI_VERSION = 6
+#: fabric_eps0, curvature and trend tables (postprocess.locus_stats); 7: the fixed-strain yield columns
+LOCI_VERSION = 7
 LOCI = "/loci"
 
 
@@ -241,6 +241,11 @@ LOCI_RUNS = _SWEEP + (
     Column("eps_q_sliding", "1", "f", "deviatoric strain where sliding_fraction reaches the threshold"),
     Column("p_sliding_Pa", "Pa", "f", "p there"),
     Column("q_sliding_Pa", "Pa", "f", "paper's q there"),
+    Column("eps_q_fixed", "1", "f", "deviatoric strain of the fixed-strain yield measure (window centre; "
+           "postprocess.plateau.strain_yield)"),
+    Column("p_fixed_Pa", "Pa", "f", "p at the fixed strain (mean of the records within its window; NaN if "
+           "the record ends before it)"),
+    Column("q_fixed_Pa", "Pa", "f", "paper's q at the fixed strain"),
     Column("fabric_eps0", "1", "f", "fabric anisotropy ε at the start of the triaxial test (first record; "
            "NaN if not recorded)"),
 )
@@ -339,7 +344,8 @@ LOCI_TREND = tuple(c for c in LOCI_FITS if c.name in ("model", "N", "inertial_nu
 #: the curvature test under every yield measure a run records (postprocess.loci_measures):
 #: keyed as the fits, one row per packing and measure
 LOCI_MEASURES = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
-    Column("measure", "1", "s", "plateau (q_T plateau onset, the paper's) | peak (peak of the paper's q)"),
+    Column("measure", "1", "s", "plateau (q_T plateau onset, the paper's) | peak (peak of the paper's q) | "
+           "fixed (q/p at a fixed deviatoric strain)"),
     Column("description", "1", "s", "the measure in words"),
     Column("n_points", "1", "i", "pressures fitted"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),

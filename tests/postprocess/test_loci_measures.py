@@ -25,6 +25,7 @@ def runs(b_plateau=1.0, b_peak=0.9, seeds=3, scatter=0.03, low_boost=0.0, rng=No
             r.update(p_Pa=P, p_err_Pa=1e-4 * P, q_Pa=0.3 * P * (P / 8e5) ** (b_plateau - 1) * f_seed * noise[0] * boost,
                      q_err_Pa=0.01 * 0.3 * P)
             r.update(p_peak_Pa=P, q_peak_Pa=0.35 * P * (P / 8e5) ** (b_peak - 1) * f_seed * noise[1] * boost)
+            r.update(p_fixed_Pa=P, q_fixed_Pa=0.33 * P * f_seed * noise[1] * boost)   # always straight
             rows.append(r)
     return rows
 
@@ -35,8 +36,9 @@ def by_measure(rows):
 
 def test_each_measure_recovers_its_own_curvature():
     out = by_measure(LM.summarise(runs(b_plateau=1.0, b_peak=0.9)))
-    assert set(out) == {"plateau", "peak"}
-    pl, pk = out["plateau"], out["peak"]
+    assert set(out) == {"plateau", "peak", "fixed"}
+    pl, pk, fx = out["plateau"], out["peak"], out["fixed"]
+    assert fx["b_lo"] <= 1.0 <= fx["b_hi"] and abs(fx["M"] - 0.33) < 0.02
     assert pl["b_lo"] <= 1.0 <= pl["b_hi"] and pl["curved"] == 0
     assert pk["b_lo"] <= 0.9 <= pk["b_hi"] and pk["curved"] == 1, pk["verdict"]
     assert pk["n_points"] == 7 and pk["seeds_min"] == pk["seeds_max"] == 3
@@ -73,3 +75,14 @@ def test_csv_round_trip(tmp_path):
     back = loci.read_csv_table(path, schema.LOCI_MEASURES)
     assert list(back["measure"]) == [r["measure"] for r in rows]
     assert np.allclose(back["b"], [r["b"] for r in rows])
+
+
+def test_strain_yield_is_the_window_mean_and_refuses_a_short_record():
+    from postprocess import plateau
+    x = np.linspace(0, 0.05, 101)
+    q, p = 1e5 * (1 + 10 * x), np.full(x.size, 8e5)
+    y = plateau.strain_yield(x, q, p, at=0.03, half=0.005)
+    m = np.abs(x - 0.03) <= 0.005
+    assert y.q == pytest.approx(q[m].mean()) and y.p == pytest.approx(8e5) and y.strain == pytest.approx(0.03, abs=5e-4)
+    with pytest.raises(plateau.PlateauNotReached, match="before the fixed strain 0.03"):
+        plateau.strain_yield(x[x < 0.02], q[x < 0.02], p[x < 0.02])
