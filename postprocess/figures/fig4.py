@@ -5,7 +5,8 @@ anisotropic packing up to the packing fraction equal to 0.64." Left: ``fabric_ep
 against the solid fraction (box, default; ``--x solid_fraction_bulk`` for the bulk φ;
 ``--x strain`` for the volumetric strain) from the settled state (the product's first
 record) to the compressed one; right: the coordination ``coordination`` against the
-same abscissa, so that a loss of the contact network shows. One line per product; lines
+same abscissa, so that a loss of the contact network shows (ε is not drawn where k < 1, a
+handful of contacts). One line per product; lines
 are coloured by packing and styled by preparation, or by N when every line has the same
 preparation; the legend has one entry per (packing, preparation, N) group. Table I's
 gravitational ε (0.107) and the paper's end range 0.02–0.04 (Sec. III C) are marked.
@@ -49,6 +50,8 @@ TABLE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abs
 #: the table's columns: one row per record of each product
 COLUMNS = ("product", "packing", "preparation", "N", "seed", "step", "solid_fraction", "solid_fraction_bulk",
            "strain", "fabric_eps", "coordination")
+#: ε is drawn where the coordination is at least this (fewer than N/2 contacts: noise)
+K_MIN_EPS = 1.0
 #: the paper's end range of ε after the compression (Sec. III C: "values close to 0.02–0.04")
 PAPER_END_RANGE = (0.02, 0.04)
 
@@ -239,7 +242,11 @@ def make_figure(series, x="solid_fraction"):
         if group not in seen:
             seen.add(group)
             label = f"{st['label']}, {d['preparation']}, N = {d['N']}" + (f" ({nseeds} seeds)" if nseeds > 1 else "")
-        (ln,) = ax.plot(xs, d["fabric_eps"], color=st["color"], ls=ls, lw=0.8, label=label)
+        e = np.asarray(d["fabric_eps"], float)
+        if d["coordination"] is not None:
+            # the ε of a handful of contacts (the isotropic cube's first records, k ≈ 0) is noise
+            e = np.where(np.asarray(d["coordination"]) >= K_MIN_EPS, e, np.nan)
+        (ln,) = ax.plot(xs, e, color=st["color"], ls=ls, lw=0.8, label=label)
         ln.set_gid(f"fabric_eps:{d['path']}")
         if d["coordination"] is not None:
             (lk,) = axk.plot(xs, d["coordination"], color=st["color"], ls=ls, lw=0.8, label=label)

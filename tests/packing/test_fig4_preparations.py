@@ -82,6 +82,10 @@ def test_fig4_table_round_trip_groups_by_N_and_marks_the_paper(tmp_path):
         if (ln.get_gid() or "").startswith("fabric_eps:"):
             styles.setdefault("4000" if "N4000" in ln.get_gid() else "2000", set()).add(ln.get_linestyle())
     assert len(styles["2000"]) == len(styles["4000"]) == 1 and styles["2000"] != styles["4000"]
+    # ε of a state with almost no contacts is not drawn
+    few = dict(rows[0], coordination=np.r_[0.2, rows[0]["coordination"][1:]], path="few")
+    y = lines_by_gid(fig4.make_figure([few]), "fabric_eps:")["fabric_eps:few"][1]
+    assert np.isnan(y[0]) and np.all(np.isfinite(y[1:]))
     # the strain abscissa survives the table
     fs = fig4.make_figure(rows, x="strain")
     assert max(np.max(v[0]) for v in lines_by_gid(fs, "fabric_eps:").values()) == pytest.approx(0.27, rel=1e-5)
