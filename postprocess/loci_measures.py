@@ -32,8 +32,12 @@ by the residual scatter (:func:`postprocess.locus_stats.fit_power`, the χ² rul
 (docs/dem.md), so a test at 100 kPa starts from an unloaded (overconsolidated, OCR 2) state,
 which can raise its yield ratio and fake a curvature.
 
+The fabric trend (:func:`seed_trend`): the exponent of every seed's own locus regressed on
+that seed's ε, over the seeds of all packings of one model, N, I and boundary.
+
 Output: one LOCI_MEASURES row per (packing …, measure) in ``STEM_measures.csv``
-(:data:`postprocess.schema.LOCI_MEASURES`) and the verdicts in words.
+(:data:`postprocess.schema.LOCI_MEASURES`), one LOCI_MEASURES_TREND row per measure in
+``STEM_measures_trend.csv``, and the verdicts in words.
 """
 from __future__ import annotations
 
@@ -120,6 +124,61 @@ def summarise(rows, min_P_Pa=0.0):
     return out
 
 
+#: the keys across which seeds of different packings are pooled for the fabric trend
+TREND_KEYS = ("model", "N", "inertial_number", "rotations", "boundary")
+
+
+def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
+    """LOCI_MEASURES_TREND rows: per measure, the exponent b of every seed's own locus
+    regressed on that seed's ε (:func:`postprocess.locus_stats.curvature_trend`).
+
+    The packings' seeds differ in the fabric their preparation left (the hand-over keeps
+    0.0–0.05 on the Powell packing, ≈ 0 on the isotropic one), so the seeds of all packings
+    of one model, N, I, rotation setting and boundary form a fabric series at nearly one
+    density; a seed's own b cancels the factor its packing shares across pressures. ε of a
+    seed is the mean ``fabric_eps0`` (the start of its triaxial tests) over its runs. Pooled
+    packings can differ in density too (the isotropic one is denser in the bulk): with
+    ``per_packing`` the seeds of each packing are regressed apart, at one density.
+    """
+    out = []
+    if per_packing:
+        for pk in sorted({r["packing"] for r in rows}):
+            for t in seed_trend([r for r in rows if r["packing"] == pk], min_P_Pa):
+                t["packings"] = pk
+                out.append(t)
+        return out
+    for measure, (_, _, _, _, desc) in MEASURES.items():
+        mr = [r for r in measure_rows(rows, measure, min_P_Pa) if r["status"] == "ok"]
+        groups = {}
+        for r in mr:
+            key = tuple(r[k] for k in TREND_KEYS)
+            seed = tuple(r[k] for k in loci._FIT_KEYS) + (r["seed"],)
+            groups.setdefault(key, {}).setdefault(seed, []).append(r)
+        for key, seeds in sorted(groups.items(), key=lambda kv: str(kv[0])):
+            eps, b, b_err, names = [], [], [], []
+            for seed, g in sorted(seeds.items(), key=lambda kv: str(kv[0])):
+                col = {c: np.array([r[c] for r in g], float) for c in ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa",
+                                                                          "fabric_eps0")}
+                f = LS.fit_power(col["p_Pa"], col["q_Pa"], col["p_err_Pa"], col["q_err_Pa"])
+                e = col["fabric_eps0"][np.isfinite(col["fabric_eps0"])]
+                if np.isfinite(f["b"]) and e.size:
+                    eps.append(float(e.mean()))
+                    b.append(f["b"])
+                    b_err.append(f["b_err"])
+                    names.append(f"{seed[0]}:{seed[-1]}")
+            t = LS.curvature_trend(eps, b, b_err)
+            row = {c.name: np.nan for c in schema.LOCI_MEASURES_TREND}
+            row.update(dict(zip(TREND_KEYS, key)))
+            row.update({c.name: t[c.name] for c in schema.LOCI_MEASURES_TREND if c.name in t})
+            row.update(packings=";".join(sorted({r["packing"] for r in mr})), measure=measure,
+                       P_min_Pa=min(float(r["P_Pa"]) for r in mr), n_seed_loci=len(b),
+                       seed_loci=";".join(names), eps_min=min(eps) if eps else np.nan,
+                       eps_max=max(eps) if eps else np.nan,
+                       verdict=t["verdict"].replace("packings)", "seed loci)"))
+            out.append(row)
+    return out
+
+
 def format_rows(rows):
     """The verdicts in words, one line per packing and measure."""
     lines = []
@@ -164,10 +223,17 @@ def main(argv=None):
         print(f"loci_measures: no usable run in {a.loci}_runs.csv", file=sys.stderr)
         return 1
     path = write_csv(rows, a.out or a.loci + "_measures.csv")
+    trend = [r for v in a.min_P_kPa for per in (False, True) for r in seed_trend(runs, v * 1e3, per)]
+    tpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_trend.csv")
+    loci.write_csv_table(loci._columns(trend, schema.LOCI_MEASURES_TREND), schema.LOCI_MEASURES_TREND, tpath)
     print(f"curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
           f"95 % intervals; each row's pressures are listed):")
     print(format_rows(rows))
-    print(f"wrote {path}")
+    print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
+    for r in trend:
+        print(f"  {r['packings']} {r['model']} N={r['N']} {r['boundary']}, {r['measure']}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa, "
+              f"ε {r['eps_min']:.3f}…{r['eps_max']:.3f}: {r['verdict']}")
+    print(f"wrote {path}, {tpath}")
     return 0
 
 

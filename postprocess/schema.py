@@ -369,6 +369,17 @@ LOCI_MEASURES = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
     Column("verdict", "1", "s", "the test in plain words"),
 )
 
+#: the curvature against ε over the seeds' own loci, per measure (postprocess.loci_measures.seed_trend)
+LOCI_MEASURES_TREND = LOCI_TREND[:5] + (
+    Column("packings", "1", "s", "the packings whose seeds are regressed, ';'-separated (one: at one density)"),
+    Column("measure", "1", "s", "plateau | peak | fixed (LOCI_MEASURES)"),
+    Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
+    Column("n_seed_loci", "1", "i", "seed loci with a fitted b and a measured ε"),
+    Column("seed_loci", "1", "s", "their packing:seed names, ';'-separated"),
+    Column("eps_min", "1", "f", "smallest seed ε"),
+    Column("eps_max", "1", "f", "largest seed ε"),
+) + LOCI_TREND[7:]
+
 LOCI_TABLES = {"runs": LOCI_RUNS, "points": LOCI_POINTS, "fits": LOCI_FITS, "curvature": LOCI_CURVATURE,
                "trend": LOCI_TREND}
 

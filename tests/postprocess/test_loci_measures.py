@@ -86,3 +86,25 @@ def test_strain_yield_is_the_window_mean_and_refuses_a_short_record():
     assert y.q == pytest.approx(q[m].mean()) and y.p == pytest.approx(8e5) and y.strain == pytest.approx(0.03, abs=5e-4)
     with pytest.raises(plateau.PlateauNotReached, match="before the fixed strain 0.03"):
         plateau.strain_yield(x[x < 0.02], q[x < 0.02], p[x < 0.02])
+
+
+def test_seed_trend_recovers_a_planted_fabric_dependence():
+    """Each seed's b = 1 − 2 ε_seed on the peak measure, ε_seed spread over 0…0.05: the
+    regression over the seed loci finds db/dε = −2 within its interval; the fixed measure (straight
+    for every seed) gives an interval containing 0; per packing the seeds are regressed apart."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for packing, eps_seeds in (("aniso", [0.01, 0.02, 0.03, 0.04, 0.05]), ("iso", [-0.01, 0.0, 0.01])):
+        for s, e in enumerate(eps_seeds, start=1):
+            f = 1 + 0.03 * rng.standard_normal()
+            for r in runs(b_plateau=1.0, b_peak=1 - 2 * e, seeds=1, rng=rng):
+                r.update(packing=packing, seed=s, fabric_eps0=e)
+                r["q_peak_Pa"] *= f
+                rows.append(r)
+    trend = {t["measure"]: t for t in LM.seed_trend(rows)}
+    pk, fx = trend["peak"], trend["fixed"]
+    assert pk["n_seed_loci"] == 8 and pk["packings"] == "aniso;iso"
+    assert pk["slope_lo"] <= -2 <= pk["slope_hi"] and pk["slope_hi"] < 0, pk["verdict"]
+    assert fx["slope_lo"] <= 0 <= fx["slope_hi"], fx["verdict"]
+    apart = [t for t in LM.seed_trend(rows, per_packing=True) if t["measure"] == "peak"]
+    assert [t["packings"] for t in apart] == ["aniso", "iso"] and [t["n_seed_loci"] for t in apart] == [5, 3]
