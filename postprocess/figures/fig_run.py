@@ -48,12 +48,25 @@ def make_figure(path):
     return fig
 
 
+def fixed_strain_text(path):
+    """The fixed-strain yield measure of a product's records in words (``""`` if the record
+    ends before it): q/p at ε_q = 0.03 (:func:`postprocess.plateau.strain_yield`, docs/loci.md)."""
+    from postprocess.plateau import FIXED_STRAIN, PlateauNotReached, strain_yield
+    try:
+        c = load_triaxial(path)
+        y = strain_yield(c.eps_q, c.q, c.p)
+    except (PlateauNotReached, KeyError, ValueError, OSError):
+        return ""
+    return f"\n  q/p at ε_q = {FIXED_STRAIN:g} = {y.q / y.p:.4f} (fixed-strain measure, comparable between runs)"
+
+
 def yield_text(path):
     """The yield point and p-holding line of a product's summary."""
     with Product(path) as pr:
         s, prm = pr.summary, pr.parameters
     peak = PK.text(s)
     peak = f"\n  {peak}" if peak else ""
+    peak += fixed_strain_text(path)
     if "yield_p" not in s:
         return f"{path}: no yield point recorded ({s.get('stop_reason', '?')}){peak}"
     tag = "" if s.get("yield_reached") else "  [PLATEAU NOT REACHED: partial estimate]"

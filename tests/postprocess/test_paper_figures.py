@@ -382,3 +382,16 @@ def test_fig8_shows_the_peak_beside_the_plateau(seeded):
     assert "anisotropic — peak of q (strength)" in labels
     assert "qp_peak:aniso" not in lines_by_gid(fig8.make_figure(seeded))   # no peak recorded: none drawn
     plt.close("all")
+
+
+def test_run_summary_prints_the_fixed_strain_measure(lab):
+    """`make triaxial`'s printout carries q/p at ε_q = 0.03 from the records (window mean)."""
+    from postprocess.figures import fig_run
+    from postprocess.plateau import strain_yield
+    path = triax_path(lab["runs"], "aniso", 800e3)
+    c = load_triaxial(path)
+    y = strain_yield(c.eps_q, c.q, c.p)
+    line = fig_run.fixed_strain_text(path)
+    assert f"q/p at ε_q = 0.03 = {y.q / y.p:.4f}" in line
+    short = triax_path(lab["runs"], "aniso", 800e3).replace(".h5", "_missing.h5")
+    assert fig_run.fixed_strain_text(short) == ""   # no product: no line, no error
