@@ -434,8 +434,9 @@ def mobilised_friction(fn, fs, mu):
         raise ValueError(f"mu={mu!r}: the mobilised friction needs mu > 0")
     fn = np.asarray(fn, float)
     fs = np.asarray(fs, float)
-    fnm = np.linalg.norm(fn.reshape(len(fn), -1), axis=1) if fn.ndim > 1 else np.abs(fn)
-    fsm = np.linalg.norm(fs.reshape(len(fs), -1), axis=1) if fs.ndim > 1 else np.abs(fs)
+    # magnitudes of (M, 3) vectors or of (M,) values; M = 0 (no contact) gives empty arrays
+    fnm = np.sqrt(np.sum(fn * fn, axis=tuple(range(1, fn.ndim)))) if fn.ndim > 1 else np.abs(fn)
+    fsm = np.sqrt(np.sum(fs * fs, axis=tuple(range(1, fs.ndim)))) if fs.ndim > 1 else np.abs(fs)
     loaded = fnm > 0
     return fsm[loaded] / (mu * fnm[loaded])
 

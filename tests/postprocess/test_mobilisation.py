@@ -45,6 +45,14 @@ def test_weighted_stats_of_a_triangular_distribution():
     assert st["above"][1] == pytest.approx(1 - 0.99 ** 2, abs=2.0 / n)
 
 
+def test_a_state_without_contacts_has_no_mobilisation():
+    """No contact at all (an exploded or not yet touching scene): empty m, NaN statistics, no error."""
+    m = measures.mobilised_friction(np.zeros((0, 3)), np.zeros((0, 3)), 0.2)
+    assert m.shape == (0,)
+    st = measures.mobilisation_stats(m)
+    assert np.isnan(st["mean"]) and all(np.isnan(a) for a in st["above"])
+
+
 def test_stats_of_no_contact_are_nan():
     st = measures.mobilisation_stats(np.array([]))
     assert math.isnan(st["mean"]) and all(math.isnan(a) for a in st["above"])
