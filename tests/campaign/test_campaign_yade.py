@@ -99,10 +99,15 @@ def killed_lab(tmp_path_factory):
             time.sleep(0.2)
         before = _whole_products(lab)
         after_kill = C.states(camp)
+        # every line that can resume: seen running before the kill, or one that started between
+        # the last look and the kill and left a partial product or a checkpoint (a resumed line
+        # is another realisation, not the uninterrupted run bit for bit)
+        partial = {ln for ln, line in camp.lines.items()
+                   if any(os.path.exists(line.node.product + sfx) for sfx in (".part", ".ckpt.yade.gz"))}
         left = sorted(f for dp, _, fs in os.walk("runs") for f in fs if f.endswith((".part", ".lock")))
         r = subprocess.run(cmd, cwd=lab, env=env, capture_output=True, text=True, timeout=BUDGET)
         loci = subprocess.run(["make", "-s", "loci"], cwd=lab, env=env, capture_output=True, text=True)
-        killed = sorted(ln for ln, (st, _) in (last or {}).items() if st == "running")
+        killed = sorted({ln for ln, (st, _) in (last or {}).items() if st == "running"} | partial)
         return dict(lab=lab, seen=seen, last=last, killed=killed, first=first, before=before, after_kill=after_kill, left=left, rerun=r,
                     loci=loci, camp=camp, final=C.states(camp), after=_whole_products(lab))
     finally:
