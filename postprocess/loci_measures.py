@@ -124,8 +124,11 @@ def summarise(rows, min_P_Pa=0.0):
     return out
 
 
-#: the keys across which seeds of different packings are pooled for the fabric trend
-TREND_KEYS = ("model", "N", "inertial_number", "rotations", "boundary")
+#: fewest seed loci the fabric trend is fitted to
+MIN_SEED_LOCI = 3
+#: the keys within which seeds of different packings are pooled for the fabric trend: one
+#: preparation (its ``compaction_end``: a dense and a hand-over state differ in density)
+TREND_KEYS = ("model", "N", "inertial_number", "compaction_end", "rotations", "boundary")
 
 
 def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
@@ -147,6 +150,7 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
                 t["packings"] = pk
                 out.append(t)
         return out
+    trend_cols = {c.name for c in schema.LOCI_MEASURES_TREND}
     for measure, (_, _, _, _, desc) in MEASURES.items():
         mr = [r for r in measure_rows(rows, measure, min_P_Pa) if r["status"] == "ok"]
         groups = {}
@@ -166,15 +170,19 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
                     b.append(f["b"])
                     b_err.append(f["b_err"])
                     names.append(f"{seed[0]}:{seed[-1]}")
-            t = LS.curvature_trend(eps, b, b_err)
+            # two seeds fix a line exactly (no residual): a trend over seeds needs three or more
+            t = (LS.curvature_trend(eps, b, b_err) if len(b) >= MIN_SEED_LOCI else
+                 {"verdict": f"not fitted: {len(b)} seed loci (a trend over seeds needs {MIN_SEED_LOCI} or more)"})
             row = {c.name: np.nan for c in schema.LOCI_MEASURES_TREND}
-            row.update(dict(zip(TREND_KEYS, key)))
+            row.update({k: v for k, v in zip(TREND_KEYS, key) if k in trend_cols})
+            row["compaction_end"] = key[TREND_KEYS.index("compaction_end")]
             row.update({c.name: t[c.name] for c in schema.LOCI_MEASURES_TREND if c.name in t})
             row.update(packings=";".join(sorted({r["packing"] for r in mr})), measure=measure,
                        P_min_Pa=min(float(r["P_Pa"]) for r in mr), n_seed_loci=len(b),
                        seed_loci=";".join(names), eps_min=min(eps) if eps else np.nan,
                        eps_max=max(eps) if eps else np.nan,
                        verdict=t["verdict"].replace("packings)", "seed loci)"))
+            row.update({c: np.nan for c in ("slope", "slope_lo", "slope_hi", "slope_pvalue") if c not in t})
             out.append(row)
     return out
 
@@ -231,7 +239,8 @@ def main(argv=None):
     print(format_rows(rows))
     print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
     for r in trend:
-        print(f"  {r['packings']} {r['model']} N={r['N']} {r['boundary']}, {r['measure']}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa, "
+        print(f"  {r['packings']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, {r['measure']}, "
+              f"P ≥ {r['P_min_Pa'] / 1e3:g} kPa, "
               f"ε {r['eps_min']:.3f}…{r['eps_max']:.3f}: {r['verdict']}")
     print(f"wrote {path}, {tpath}")
     return 0

@@ -370,7 +370,9 @@ LOCI_MEASURES = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
 )
 
 #: the curvature against ε over the seeds' own loci, per measure (postprocess.loci_measures.seed_trend)
-LOCI_MEASURES_TREND = LOCI_TREND[:5] + (
+LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
+    Column("compaction_end", "1", "s", "the preparation whose seeds are regressed (handover | dense | ...)"),
+) + LOCI_TREND[3:5] + (
     Column("packings", "1", "s", "the packings whose seeds are regressed, ';'-separated (one: at one density)"),
     Column("measure", "1", "s", "plateau | peak | fixed (LOCI_MEASURES)"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),

@@ -108,3 +108,11 @@ def test_seed_trend_recovers_a_planted_fabric_dependence():
     assert fx["slope_lo"] <= 0 <= fx["slope_hi"], fx["verdict"]
     apart = [t for t in LM.seed_trend(rows, per_packing=True) if t["measure"] == "peak"]
     assert [t["packings"] for t in apart] == ["aniso", "iso"] and [t["n_seed_loci"] for t in apart] == [5, 3]
+
+
+def test_seed_trend_needs_three_seed_loci():
+    rows = [r for r in runs(seeds=2)]
+    for r in rows:
+        r["fabric_eps0"] = 0.01 * r["seed"]
+    for t in LM.seed_trend(rows):
+        assert t["n_seed_loci"] == 2 and np.isnan(t["slope"]) and t["verdict"].startswith("not fitted: 2 seed loci")
