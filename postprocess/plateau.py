@@ -1074,7 +1074,8 @@ FIXED_HALF_WIDTH = 0.005
 
 
 def strain_yield(x, q, p, at=FIXED_STRAIN, half=FIXED_HALF_WIDTH):
-    """(p, q) at a fixed deviatoric strain: the means of the records with |x − at| ≤ ``half``.
+    """(p, q) and q/p at a fixed deviatoric strain: the means of the records with |x − at| ≤ ``half``
+    (``q_over_p`` is the mean of the records' q/p, not the ratio of the means).
 
     A strength comparable between runs whatever stopped them and whatever the detector
     makes of the onset: on loose samples q_T starts at its level and the plateau onset is
@@ -1103,6 +1104,7 @@ def strain_yield(x, q, p, at=FIXED_STRAIN, half=FIXED_HALF_WIDTH):
     res = YieldPoint(criterion=f"strain:{at:g}", index=i, strain=float(np.mean(x[m])),
                      value=float(np.mean(q[m])), stderr=np.nan, end_index=len(x))
     res.p, res.q = float(np.mean(p[m])), float(np.mean(q[m]))
+    res.q_over_p = float(np.mean(q[m] / p[m]))
     return res
 
 

@@ -37,7 +37,9 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from yield_measures import at_strain, curves  # noqa: E402
+from yield_measures import at_strain, curves  # noqa: E402  (puts the repository on sys.path)
+
+from postprocess import plateau  # noqa: E402
 
 PAT = re.compile(r"(?P<packing>[a-z]+)-N(?P<N>\d+)-s(?P<seed>\d+)(?P<per>-periodic)?")
 #: a family of groups: one boundary, preparation, packing and pressure
@@ -48,7 +50,7 @@ def FAM(g):
 
 
 #: the fixed deviatoric strain of the third yield measure (every record reaches it)
-FIXED_STRAIN = 0.03
+FIXED_STRAIN = plateau.FIXED_STRAIN
 #: a plateau onset below this deviatoric strain lies where q still rises: not a yield point
 EARLY = 5e-3
 #: a peak this close to the last record [deviatoric strain] may not be the peak

@@ -41,10 +41,13 @@ def curves(path):
     return eq - eq[0], C.mean_pressure(s), C.deviator_q(s), C.deviator_q(t)
 
 
-def at_strain(eq, p, q, x, half=5e-3):
-    """Mean q/p of the records with |ε_q − x| ≤ ``half`` (NaN if the record ends before x)."""
-    m = np.abs(eq - x) <= half
-    return float(np.mean(q[m] / p[m])) if eq[-1] >= x and m.any() else float("nan")
+def at_strain(eq, p, q, x, half=plateau.FIXED_HALF_WIDTH):
+    """Mean q/p of the records with |ε_q − x| ≤ ``half`` (NaN if the record ends before x):
+    :func:`postprocess.plateau.strain_yield`."""
+    try:
+        return plateau.strain_yield(eq, q, p, at=x, half=half).q_over_p
+    except plateau.PlateauNotReached:
+        return float("nan")
 
 
 def measure(eq, y, p, q):
