@@ -139,12 +139,11 @@ def estimate_line(camp, jobs):
     from . import slurm
     try:
         state_lines, lines = slurm.plan(camp)
-        _, _, text = slurm.estimate(camp, state_lines, lines, {"CPUS": 1, "MAX_PARALLEL": jobs})
+        prep, shear, _ = slurm.estimate(camp, state_lines, lines, {"CPUS": 1, "MAX_PARALLEL": jobs})
     except Exception as e:  # an estimate is advice: a missing cost model must not stop the campaign
         return f"no cost estimate ({type(e).__name__}: {e})"
-    summary = [ln.strip() for ln in text.splitlines() if ln.strip().startswith("campaign:")]
-    return ("estimate, " + summary[0].replace("MAX_PARALLEL", "JOBS").replace("campaign: ", "")
-            + " (cost model of docs/study.md; `make slurm DRY_RUN=1` itemises it)") if summary else "no cost estimate"
+    return ("estimate, " + slurm.summary(prep, shear, 1, jobs, "JOBS").replace("campaign: ", "")
+            + " (cost model of docs/study.md; `make slurm DRY_RUN=1` itemises it)")
 
 
 def main(argv=None):

@@ -92,6 +92,15 @@ def plan(camp):
     return states, lines
 
 
+def summary(prep, shear, cpus, slots, slots_name="MAX_PARALLEL"):
+    """One line on a campaign's predicted cost: core-hours, and wall time on ``slots`` parallel
+    tasks (``prep``, ``shear``: predicted seconds per task, :func:`estimate`)."""
+    core_h = cpus * (sum(prep.values()) + sum(shear.values())) / 3600.0
+    wall = K.makespan(list(prep.values()), slots) + K.makespan(list(shear.values()), slots)
+    return (f"campaign: {len(prep)} state task(s), {len(shear)} line task(s): {core_h:.2f} core-hours, "
+            f"wall time {wall / 3600:.2f} h at {slots_name}={slots} (one-core speed; CPUS={cpus} reserved per task)")
+
+
 def estimate(camp, state_lines, lines, settings, model=None):
     """Predicted seconds per task and the printed campaign estimate.
 
@@ -106,8 +115,6 @@ def estimate(camp, state_lines, lines, settings, model=None):
     shear = {ln: model.shear_seconds(camp.lines[ln].run.N, camp.lines[ln].P, camp.lines[ln].I,
                                      camp.lines[ln].run.model, camp.lines[ln].run.boundary) for ln in lines}
     cpus, slots = settings["CPUS"], settings["MAX_PARALLEL"]
-    core_h = cpus * (sum(prep.values()) + sum(shear.values())) / 3600.0
-    wall = K.makespan(list(prep.values()), slots) + K.makespan(list(shear.values()), slots)
     out = [f"slurm: cost model fitted on {model.n_records} study runs (docs/study/study.json), "
            f"residual SD {model.sigma:.2f} in ln(seconds); time limits = prediction × "
            f"{K.math.exp(K.MARGIN_SIGMAS * model.sigma):.1f}, at least {K.MIN_LIMIT_S / 60:.0f} min"]
@@ -121,8 +128,7 @@ def estimate(camp, state_lines, lines, settings, model=None):
         out.append(f"  line {ln:>3}: N={line.run.N} P={layout.fmt_kPa(line.P)} kPa I={layout.fmt_I(line.I)} "
                    f"{line.run.model}: predicted {s / 60:.1f} min")
         caveats.update(model.caveats(line.run.N, line.P, line.I, line.run.model, line.run.boundary))
-    out.append(f"  campaign: {len(prep)} state task(s), {len(shear)} line task(s): {core_h:.2f} core-hours, "
-               f"wall time {wall / 3600:.2f} h at MAX_PARALLEL={slots} (one-core speed; CPUS={cpus} reserved per task)")
+    out.append("  " + summary(prep, shear, cpus, slots))
     for c in sorted(caveats):
         out.append(f"  extrapolated: {c}")
     return prep, shear, "\n".join(out)
