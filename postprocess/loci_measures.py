@@ -137,8 +137,8 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
 
     The packings' seeds differ in the fabric their preparation left (the hand-over keeps
     0.0–0.05 on the Powell packing, ≈ 0 on the isotropic one), so the seeds of all packings
-    of one model, N, I, rotation setting and boundary form a fabric series at nearly one
-    density; a seed's own b cancels the factor its packing shares across pressures. ε of a
+    of one model, N, I, preparation, rotation setting and boundary form a fabric series at
+    nearly one density; a seed's own b cancels the factor its packing shares across pressures. ε of a
     seed is the mean ``fabric_eps0`` (the start of its triaxial tests) over its runs. Pooled
     packings can differ in density too (the isotropic one is denser in the bulk): with
     ``per_packing`` the seeds of each packing are regressed apart, at one density.
@@ -150,7 +150,6 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
                 t["packings"] = pk
                 out.append(t)
         return out
-    trend_cols = {c.name for c in schema.LOCI_MEASURES_TREND}
     for measure, (_, _, _, _, desc) in MEASURES.items():
         mr = [r for r in measure_rows(rows, measure, min_P_Pa) if r["status"] == "ok"]
         groups = {}
@@ -174,15 +173,13 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
             t = (LS.curvature_trend(eps, b, b_err) if len(b) >= MIN_SEED_LOCI else
                  {"verdict": f"not fitted: {len(b)} seed loci (a trend over seeds needs {MIN_SEED_LOCI} or more)"})
             row = {c.name: np.nan for c in schema.LOCI_MEASURES_TREND}
-            row.update({k: v for k, v in zip(TREND_KEYS, key) if k in trend_cols})
-            row["compaction_end"] = key[TREND_KEYS.index("compaction_end")]
+            row.update(dict(zip(TREND_KEYS, key)))
             row.update({c.name: t[c.name] for c in schema.LOCI_MEASURES_TREND if c.name in t})
-            row.update(packings=";".join(sorted({r["packing"] for r in mr})), measure=measure,
-                       P_min_Pa=min(float(r["P_Pa"]) for r in mr), n_seed_loci=len(b),
+            row.update(packings=";".join(sorted({seed[0] for seed in seeds})), measure=measure,
+                       P_min_Pa=min(float(r["P_Pa"]) for g in seeds.values() for r in g), n_seed_loci=len(b),
                        seed_loci=";".join(names), eps_min=min(eps) if eps else np.nan,
                        eps_max=max(eps) if eps else np.nan,
                        verdict=t["verdict"].replace("packings)", "seed loci)"))
-            row.update({c: np.nan for c in ("slope", "slope_lo", "slope_hi", "slope_pvalue") if c not in t})
             out.append(row)
     return out
 
