@@ -125,7 +125,7 @@ def main(argv=None):
     print(f"preparation (settle + compress): {total:.1f} s (target ≤ {TARGET_SECONDS:g} s: "
           f"{'met' if total <= TARGET_SECONDS else 'NOT met'}); at the bare loops' rates the same steps take "
           f"{sum(n * r[2] / r[3] for r in rows):.1f} s; CPU time {c_settle + c_comp:.1f} s")
-    for ph in ("load", "densify", "hold"):
+    for ph in ("load", "fade", "densify", "hold"):
         if f"{ph}_steps" in sc:
             print(f"  compress:{ph:<8} {sc[f'{ph}_seconds']:>8.1f} s {int(sc[f'{ph}_steps']):>7d} steps, "
                   f"{sc[f'{ph}_hook_seconds'] / max(sc[f'{ph}_seconds'], 1e-9):.1%} of it in the stage's PyRunner")

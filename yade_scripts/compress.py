@@ -9,21 +9,16 @@ behind every choice):
 
 ``handover`` (default) — the load hand-over, friction kept at the material's μ:
 
-1. *load* — the top wall is moved onto the settled heap; with the settling's gravity on
-   and the floor fixed, the top wall's stress goal rises linearly from 0 to
+1. *load* — the top wall is moved onto the settled heap; with the settling's gravity still
+   on and the floor fixed, the top wall's stress goal rises linearly from 0 to
    ``p_handover`` (200 kPa) over ``load_steps``, the lateral walls' from their settled
    stress, never above the mean vertical wall stress (a lateral stress that runs ahead of
    the vertical one erases the fabric). Walls at TSC's full speed (``wall_speed`` = 1 m/s:
-   slow walls that lag their goals erase it too). Over the load's last ``fade_steps``
-   gravity fades linearly to 0 (:func:`gravity_fraction`; 0: switched off at once at the
-   end of the ramp).
-2. *hold* — the floor released, all six walls stress-controlled at ``p_handover`` until
-   the unbalanced force is below ``ub_tol`` with every wall stress within ``servo_tol`` of
-   the goal.
-
-The fade overlaps the ramp's second half instead of following it at ``p_handover``: 3500
-fewer steps at N = 2000 (8500–10 100 instead of 12 522) for ε, φ and Z within what a
-one-step change of the protocol moves them by (docs/dem.md, "The fade inside the load").
+   slow walls that lag their goals erase it too).
+2. *fade* — gravity falls linearly to 0 over ``fade_steps`` under the servo at
+   ``p_handover``; then the floor is released.
+3. *hold* — all six walls stress-controlled at ``p_handover`` until the unbalanced force
+   is below ``ub_tol`` with every wall stress within ``servo_tol`` of the goal.
 
 A packing settled without gravity (the isotropic cube) takes the same route with all six
 walls moving from the start and nothing to fade.
@@ -151,11 +146,12 @@ class CompressConfig:
     require_load: bool = True
     preparation: str = "handover"
     p_handover: float = 200e3
-    #: the short hand-over: an 8000-step ramp keeps ε, φ and Z of the 20 000 + 10 000 route
-    #: within their seed scatter (docs/dem.md, "Speed of the preparation"); gravity fades over
-    #: its last 4000 steps (at most ``load_steps``)
+    #: the short hand-over: an 8000-step load keeps ε, φ and Z of the 20 000 + 10 000 route
+    #: within their seed scatter (docs/dem.md, "Speed of the preparation"); a 2000-step fade
+    #: those of the 4000-step one within what a one-step change of the protocol moves them by
+    #: (docs/dem.md, "A shorter fade")
     load_steps: int = 8000
-    fade_steps: int = 4000
+    fade_steps: int = 2000
     wall_speed: float = 1.0
     phi_bulk_target: float = 0.636
     densify_max_steps: int = 200_000
@@ -193,7 +189,7 @@ class CompressConfig:
 
     def phases(self):
         """The phases of the preparation (module docstring)."""
-        return {"handover": ("load", "hold"), "dense": ("load", "densify", "hold"),
+        return {"handover": ("load", "fade", "hold"), "dense": ("load", "fade", "densify", "hold"),
                 "compaction": ("compact", "relax")}[self.preparation]
 
 
@@ -329,27 +325,13 @@ class Relax(Phase):
         return f"φ={st.last_phi:.4f} p={units.kPa(st.last_p):.2f} kPa unbalanced={st.last_ub:.3g}"
 
 
-def gravity_fraction(n, load_steps, fade_steps):
-    """The settled gravity's fraction still on after ``n`` steps of the load [1].
-
-    1 until ``load_steps − fade_steps``, then linear to 0 at ``load_steps`` (0 from there
-    on); ``fade_steps = 0`` switches gravity off at once at ``load_steps``.
-    """
-    if n >= load_steps:
-        return 0.0
-    if fade_steps <= 0:
-        return 1.0
-    return min(1.0, (load_steps - n) / fade_steps)
-
-
 class Load(Phase):
-    """Hand-over 1: the walls load the settled heap while its gravity fades.
+    """Hand-over 1: the walls load the settled heap with its gravity still on.
 
     All walls stress-controlled (the floor fixed while gravity acts); the top wall's goal
     rises linearly from 0 to ``p_handover`` over ``load_steps``, the lateral walls' from
     their settled stress, never above ``lateral_ratio`` × the mean vertical wall stress
-    (a lateral stress ahead of the vertical one erases the fabric: docs/dem.md); gravity
-    fades over the ramp's last ``fade_steps`` (:func:`gravity_fraction`).
+    (a lateral stress ahead of the vertical one erases the fabric: docs/dem.md).
     """
 
     name = "load"
@@ -365,15 +347,10 @@ class Load(Phase):
         tsc = self.st.walls.tsc(self.O)
         tsc.max_vel = self.cfg.wall_speed
         tsc.wall_back_activated = m["g0"] == 0.0     # TSC's "back" wall is the floor (z lo)
-        self.set_gravity()                           # a resumed load goes on where its fade was
+        self.st.newton.gravity = (0.0, 0.0, -m["g0"])
         # a resumed scene has no forces before its first step: keep the goals it was saved with
         goals = self.goals() if fresh else (tsc.goal1, tsc.goal2, tsc.goal3)
         self.st.walls.drive(self.O, (True, True, True), goals)
-
-    def set_gravity(self):
-        """The integrator's gravity for the current step of the load [m/s²]."""
-        f = gravity_fraction(self.O.iter - self.start, self.cfg.load_steps, self.cfg.fade_steps)
-        self.st.newton.gravity = (0.0, 0.0, -self.st.meta["g0"] * f)
 
     def goals(self, stress=None):
         """The three stress goals now (tension-positive) [Pa]; ``stress``: the wall stress now,
@@ -391,7 +368,6 @@ class Load(Phase):
 
     def tick(self):
         st, cfg = self.st, self.cfg
-        self.set_gravity()
         obs = st.monitor_walls(unbalanced=False)
         st.check(obs)
         st.walls.set_goals(self.O, self.goals(obs["stress"]))
@@ -400,10 +376,8 @@ class Load(Phase):
         sig = -np.diag(obs["stress"])
         if self.O.iter - self.start >= cfg.load_steps and sig.min() >= (1 - cfg.servo_tol) * cfg.p_handover:
             st.record()
-            faded = ("" if self.st.meta["g0"] == 0 else
-                     f", gravity faded from {self.st.meta['g0']:.4g} m/s² to 0 over its last {cfg.fade_steps} steps")
             self.stop(f"loaded to p = {units.kPa(obs['mean_pressure']):.1f} kPa in {self.O.iter - self.start} "
-                      f"steps (goal {units.kPa(cfg.p_handover):g} kPa){faded}")
+                      f"steps (goal {units.kPa(cfg.p_handover):g} kPa)")
         elif self.O.iter - self.start >= 3 * cfg.load_steps:
             raise Instability(f"the walls did not reach {units.kPa(cfg.p_handover):g} kPa in "
                               f"{3 * cfg.load_steps} steps: wall stresses {units.kPa(sig).round(1).tolist()} kPa")
@@ -413,8 +387,46 @@ class Load(Phase):
         return min(1.0, (self.O.iter - self.start) / self.cfg.load_steps)
 
     def status(self):
-        return (f"p={units.kPa(self.st.last_p):.1f}/{units.kPa(self.cfg.p_handover):g} kPa "
-                f"g={-self.st.newton.gravity[2]:.4g} m/s²")
+        return f"p={units.kPa(self.st.last_p):.1f}/{units.kPa(self.cfg.p_handover):g} kPa"
+
+
+class Fade(Phase):
+    """Hand-over 2: gravity fades linearly to 0 over ``fade_steps`` under the wall servo at
+    ``p_handover``; then the floor is released (all six walls stress-controlled)."""
+
+    name = "fade"
+
+    def __init__(self, stage):
+        super().__init__(stage.O, every=stage.cfg.tick_every)
+        self.st, self.cfg = stage, stage.cfg
+
+    def setup(self):
+        self.start = self.st.meta.setdefault("fade_start", int(self.O.iter))
+        g = -self.cfg.p_handover
+        self.st.walls.tsc(self.O).max_vel = self.cfg.wall_speed
+        self.st.walls.drive(self.O, (True, True, True), (g, g, g))
+
+    def tick(self):
+        st, cfg, g0 = self.st, self.cfg, self.st.meta["g0"]
+        x = min(1.0, (self.O.iter - self.start) / max(1, cfg.fade_steps)) if g0 > 0 else 1.0
+        st.newton.gravity = (0.0, 0.0, -g0 * (1.0 - x))
+        obs = st.monitor_walls(unbalanced=False)
+        st.check(obs)
+        if self.O.iter - st.last_record_iter >= cfg.record_steps:
+            st.record()
+        if x >= 1.0:
+            st.newton.gravity = (0.0, 0.0, 0.0)
+            st.walls.tsc(self.O).wall_back_activated = True
+            st.record()
+            self.stop("no gravity to fade" if g0 == 0 else
+                      f"gravity faded from {g0:.4g} m/s² to 0 in {self.O.iter - self.start} steps")
+        self.runner.maybe(self)
+
+    def progress(self):
+        return min(1.0, (self.O.iter - self.start) / max(1, self.cfg.fade_steps))
+
+    def status(self):
+        return f"g={-self.st.newton.gravity[2]:.4g} m/s² p={units.kPa(self.st.last_p):.1f} kPa"
 
 
 class Hold(Phase):
@@ -574,7 +586,7 @@ class CompressStage(Stage):
         self.meta["sigma_lat0"] = float(max(0.0, -0.5 * (s[0, 0] + s[1, 1])))
 
     def phase(self, name):
-        kinds = {"compact": Compact, "relax": Relax, "load": Load, "hold": Hold}
+        kinds = {"compact": Compact, "relax": Relax, "load": Load, "fade": Fade, "hold": Hold}
         ph = Hold(self, densify=True) if name == "densify" else kinds[name](self)
         ph.setup()
         self.monitor()
@@ -603,8 +615,8 @@ class CompressStage(Stage):
         ``unbalanced``) the unbalanced force from the six walls and YADE's C++ sums; no pass
         over the spheres in Python (a third of a 300-sphere run's wall time went into the
         sphere positions of :meth:`monitor`). The unbalanced force is a pass over every body
-        and interaction (0.5 ms at N = 2000, most of a tick): the load, which does not test
-        it, skips it."""
+        and interaction (0.5 ms at N = 2000, most of a tick): the load and the fade, which do
+        not test it, skip it."""
         from yade import utils
         from postprocess import conventions as C
         faces = self.walls.faces(self.O)
@@ -759,8 +771,7 @@ def main(argv=None):
                     help="wall stress of the hand-over and of the compressed state [kPa]")
     ap.add_argument("--load-steps", type=int, default=CompressConfig.load_steps,
                     help="steps of the wall ramp to p_handover")
-    ap.add_argument("--fade-steps", type=int, default=CompressConfig.fade_steps,
-                    help="the load's last steps, over which gravity fades (at most --load-steps)")
+    ap.add_argument("--fade-steps", type=int, default=CompressConfig.fade_steps, help="steps of the gravity fade")
     ap.add_argument("--wall-speed", type=float, default=1.0, help="TriaxialStressController max_vel [m/s]")
     ap.add_argument("--phi-bulk-target", type=float, default=0.636,
                     help="bulk solid fraction the dense preparation densifies to (frictionless)")

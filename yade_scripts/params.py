@@ -41,8 +41,7 @@ RANGES = {
                    "\"Preparation\"): at 10 kPa the fabric is lost (ε 0.013, measured); above 10 MPa "
                    "glass overlaps are no longer small"),
     "load_steps": (1000, 1_000_000, "1", "steps of the wall ramp to p_handover; fewer than 1000 is an impact"),
-    "fade_steps": (0, 1_000_000, "1", "the load's last steps, over which gravity fades to 0 (0: switched off "
-                   "at once at the end of the load); at most load_steps"),
+    "fade_steps": (0, 1_000_000, "1", "steps over which gravity fades to 0 (0: switched off at once)"),
     "wall_speed": (1.0e-3, 10.0, "m/s", "TriaxialStressController max_vel; its walls move at ≈ 3.75× it, "
                    "and slow walls that lag their goals erase the fabric (docs/dem.md)"),
     "phi_bulk_target": (0.55, 0.66, "1", "bulk solid fraction of the dense preparation; frictionless "
@@ -297,9 +296,7 @@ def validate_preparation(preparation, p_handover, load_steps, fade_steps, wall_s
     for name, v in (("load_steps", load_steps), ("fade_steps", fade_steps)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
             raise ParameterError(f"{_label(name, labels)}={v!r} must be a whole number of steps")
-        # the fade is the load's tail: at most load_steps
-        hi = steps["load_steps"] if name == "fade_steps" else None
-        steps[name] = int(_in_range(name, v, hi=hi, label=_label(name, labels)))
+        steps[name] = int(_in_range(name, v, label=_label(name, labels)))
     return {"preparation": validate_choice(_label("preparation", labels), preparation, PREPARATIONS),
             "p_handover": _in_range("p_handover", p_handover, label=_label("p_handover", labels)),
             "wall_speed": _in_range("wall_speed", wall_speed, label=_label("wall_speed", labels)),

@@ -1,7 +1,7 @@
 """The load hand-over preparation (yade_scripts/compress.py) on a small settled deposit.
 
-One N = 300 Powell deposit is settled under 1000 g and prepared once, killed (SIGTERM) while
-its gravity fades (the load's last steps) and resumed; the tests read that product. Thresholds (docs/dem.md,
+One N = 300 Powell deposit is settled under 1000 g and prepared once, killed (SIGTERM) in
+its gravity fade and resumed; the tests read that product. Thresholds (docs/dem.md,
 "Preparation"): on this scene the coordination stays ≥ 2.5 once the walls touch (its minimum,
 early in the load, was 2.73, 3.14 and 3.22 in three runs; above 4.3 by the end of the load) and
 ≥ 3.3 once p is half the hand-over pressure (3.48 with the default 8000-step load from a deposit
@@ -19,20 +19,19 @@ import numpy as np
 import pytest
 
 from postprocess.h5md import Product
-from yade_scripts.compress import gravity_fraction
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _compress_cmd(settled, out, *extra):
+    # a progress line every 0.1 s: the 2000-step fade of 300 spheres lasts about half a second here
     return [sys.executable, "-m", "yade_scripts.compress", "--settled", settled, "--out", out,
-            "--progress-seconds", "1", *extra]
+            "--progress-seconds", "0.1", *extra]
 
 
 @pytest.fixture(scope="module")
 def prepared(tmp_path_factory):
-    """(settled, product, log of the killed run) of the default preparation, killed while its
-    gravity fades."""
+    """(settled, product, log of the killed run) of the default preparation, killed in its fade."""
     from yade_scripts import powell, settle
     d = tmp_path_factory.mktemp("prep")
     pk, settled, out = str(d / "aniso.h5"), str(d / "settled.h5"), str(d / "compressed.h5")
@@ -40,52 +39,32 @@ def prepared(tmp_path_factory):
     settle.run_settle(pk, settled, quiet=True)
     env = {**os.environ, "PYTHONPATH": ROOT}
     proc = subprocess.Popen(_compress_cmd(settled, out), cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
-    log, g_killed = [], None
+    log = []
     for line in proc.stderr:
         log.append(line)
-        if line.startswith("[compress:load]") and " g=" in line:
-            g = float(line.split(" g=")[1].split()[0])
-            if 0.0 < g < 9.81e3:          # fading: the load's last steps
-                g_killed = g
-                proc.send_signal(signal.SIGTERM)
-                break
+        if line.startswith("[compress:fade]"):
+            proc.send_signal(signal.SIGTERM)
+            break
     _, rest = proc.communicate(timeout=300)
     log.append(rest)
     killed_rc = proc.returncode
     r = subprocess.run(_compress_cmd(settled, out), cwd=ROOT, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     return {"settled": settled, "out": out, "killed_rc": killed_rc, "killed_log": "".join(log),
-            "resumed_log": r.stderr, "g_killed": g_killed}
+            "resumed_log": r.stderr}
 
 
 @pytest.mark.yade
 def test_killed_preparation_resumes_in_its_phase(prepared):
-    assert prepared["g_killed"] is not None, prepared["killed_log"][-2000:]   # killed mid-fade
     assert prepared["killed_rc"] == 130, prepared["killed_log"][-2000:]
     assert "interrupted at step" in prepared["killed_log"]
-    assert "resuming from" in prepared["resumed_log"] and "(phase load)" in prepared["resumed_log"]
-    # the resumed load goes on fading from where it was, not from the settled gravity
-    g_resumed = [float(ln.split(" g=")[1].split()[0]) for ln in prepared["resumed_log"].splitlines()
-                 if ln.startswith("[compress:load]") and " g=" in ln]
-    assert all(g <= prepared["g_killed"] for g in g_resumed), (prepared["g_killed"], g_resumed)
+    assert "resuming from" in prepared["resumed_log"] and "(phase fade)" in prepared["resumed_log"]
     with Product(prepared["out"]) as p:
         s = p.summary
         steps = p.series("fabric_eps")[0]
     assert len(s["resumed_at_steps"]) == 1
     assert np.all(np.diff(steps) >= 0)            # the records up to the checkpoint, then the rest
-    assert "gravity faded" in s["load_stop"] and "held at" in s["hold_stop"]
-    assert "fade_stop" not in s
-
-
-def test_gravity_fades_over_the_loads_last_steps():
-    # full gravity until load − fade, linear to 0 at the end of the load, 0 after it
-    assert gravity_fraction(0, 8000, 4000) == 1.0 and gravity_fraction(4000, 8000, 4000) == 1.0
-    assert gravity_fraction(6000, 8000, 4000) == pytest.approx(0.5)
-    assert gravity_fraction(7999, 8000, 4000) == pytest.approx(1 / 4000)
-    assert gravity_fraction(8000, 8000, 4000) == 0.0 and gravity_fraction(9000, 8000, 4000) == 0.0
-    # no fade: switched off at once when the ramp ends; a fade as long as the load starts at once
-    assert gravity_fraction(7999, 8000, 0) == 1.0 and gravity_fraction(8000, 8000, 0) == 0.0
-    assert gravity_fraction(2000, 8000, 8000) == pytest.approx(0.75)
+    assert "gravity faded" in s["fade_stop"] and "held at" in s["hold_stop"]
 
 
 @pytest.mark.yade
@@ -123,7 +102,6 @@ def test_handover_keeps_the_network_and_records_both_solid_fractions(prepared):
     (["--preparation", "fast"], "preparation='fast'"),
     (["--p-handover-kPa", "1"], "p_handover="),
     (["--load-steps", "10"], "load_steps="),
-    (["--fade-steps", "9000"], "fade_steps="),
     (["--wall-speed", "0"], "wall_speed="),
     (["--phi-bulk-target", "0.7"], "phi_bulk_target="),
 ])
