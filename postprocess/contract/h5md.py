@@ -119,6 +119,10 @@ def validate(f, partial=False):
         got = f[schema.SPHERES]["radius"].attrs.get("unit")
         if got != "m":
             raise SchemaError(f"{name}: {schema.SPHERES}/radius unit {got!r}, schema says 'm'")
+    if schema.CONTACTS in f:
+        for key, obj in f[schema.CONTACTS].items():
+            if hasattr(obj, "keys"):
+                _check_state(obj, key, f"{name}: {schema.CONTACTS}/{key}")
 
 
 def _check_header(f, name, partial):
@@ -156,6 +160,29 @@ def _check_series(obj, spec, where):
             raise SchemaError(f"{where}/{k} has unknown unit {got!r}")
         if got != want:
             raise SchemaError(f"{where}/{k} has unit {got!r}, schema says {want!r}")
+
+
+def _check_state(g, state, where):
+    """One named state's contact group of :func:`validate`: a schema state, its columns, their units."""
+    try:
+        schema.state_path(state)
+    except KeyError as e:
+        raise SchemaError(f"{where}: {e.args[0]}") from None
+    if "step" not in g.attrs:
+        raise SchemaError(f"{where} has no 'step' attribute")
+    specs = dict(schema.CONTACT_COLUMNS, edges=schema.STATE_EDGES)
+    lens = set()
+    for col, d in g.items():
+        if col not in specs:
+            raise SchemaError(f"{where}/{col} is not a contact column of schema v{schema.SCHEMA_VERSION}; "
+                              f"allowed: {sorted(specs)}")
+        got = decode_attr(d.attrs.get("unit"))
+        if got != specs[col].unit:
+            raise SchemaError(f"{where}/{col} has unit {got!r}, schema says {specs[col].unit!r}")
+        if col != "edges":
+            lens.add(d.shape[0])
+    if len(lens) > 1:
+        raise SchemaError(f"{where}: columns of unequal length {sorted(lens)}")
 
 
 class Product:
@@ -224,6 +251,48 @@ class Product:
         edges = self.series("edges", "box")[2][-1]
         periodic = self.f[schema.BOX].attrs.get("periodic", np.zeros(3, bool))
         return pos, edges, np.asarray(periodic, dtype=bool)
+
+    def states(self):
+        """Names of the states the product stores (positions and contacts), in step order."""
+        if schema.CONTACTS not in self.f:
+            return []
+        g = self.f[schema.CONTACTS]
+        names = [k for k, v in g.items() if hasattr(v, "keys")]
+        return sorted(names, key=lambda k: int(g[k].attrs["step"]))
+
+    def state(self, name):
+        """One named state, read back whole.
+
+        Returns
+        -------
+        dict
+            ``step``, ``time`` [s], ``positions`` (N, 3) [m] (the position frame of its step),
+            ``ids`` (N,), ``radius`` (N,) [m], ``edges`` (3, 2) [m], ``periodic`` (3,) bool,
+            ``wall_id`` ((3, 2) or None), ``contacts`` (the columns of
+            :data:`postprocess.contract.schema.CONTACT_COLUMNS` it has), ``attrs`` (the group's
+            attributes: ``mu``, ``sliding_tol``, ``description``, ...).
+
+        Raises
+        ------
+        KeyError
+            No such state, or no position frame at its step.
+        """
+        path = schema.state_path(name)
+        if path not in self.f:
+            raise KeyError(f"{self.path} stores no state {name!r}; it has {self.states()}")
+        g = self.f[path]
+        attrs = {k: decode_attr(v) for k, v in g.attrs.items()}
+        steps, _, pos = self.series("position", "particles")
+        at = np.flatnonzero(steps == attrs["step"])
+        if not len(at):
+            raise KeyError(f"{self.path}: state {name!r} at step {attrs['step']} has no position frame "
+                           f"(frames at steps {steps.tolist()})")
+        ids, radius = self.particles()
+        wall = self.f[schema.WALL_ID][()] if schema.WALL_ID in self.f else None
+        return {"step": int(attrs["step"]), "time": float(attrs["time"]), "positions": pos[at[0]], "ids": ids,
+                "radius": radius, "edges": g["edges"][()], "wall_id": wall,
+                "periodic": np.asarray(self.f[schema.BOX].attrs.get("periodic", np.zeros(3, bool)), bool),
+                "contacts": {k: g[k][()] for k in g if k != "edges"}, "attrs": attrs}
 
     def close(self):
         self.f.close()

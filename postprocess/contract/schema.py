@@ -18,6 +18,10 @@ Layout (schema version :data:`SCHEMA_VERSION`)::
     /particles/spheres/box         attrs: dimension=3, periodic (3 bools)
     /particles/spheres/box/edges/{step,time,value}  value (T, 3, 2) [m]: (lo, hi) per axis
     /observables/<name>/{step,time,value}           see OBSERVABLES
+    /observables/contacts/wall_id  (3, 2)      int: YADE body id of the wall at [axis, side]
+    /observables/contacts/<state>/<column>      the contact table of a named state (STATES,
+                                   CONTACT_COLUMNS); attrs STATE_ATTRS; its positions are the
+                                   frame of /particles/spheres/position at its step
     /summary                       attrs: scalar results of the stage (SI, unit in name)
 
 Stresses are stored tension-positive, exactly as YADE gives them; the one place
@@ -129,6 +133,92 @@ SPHERES = "/particles/spheres"
 BOX = SPHERES + "/box"
 OBS = "/observables"
 SUMMARY = "/summary"
+CONTACTS = OBS + "/contacts"
+WALL_ID = CONTACTS + "/wall_id"
+
+
+# ==========================================================================================
+# STATES — the positions and contacts of the states a product names (docs/states.md)
+# ==========================================================================================
+# A named state is a frame of /particles/spheres/position (the spheres' centres at its step)
+# and a contact table /observables/contacts/<state>: one row per contact YADE has, particle
+# and wall contacts alike. With the radii and the state's box, it is everything φ, Z, ε and
+# the sliding fraction are measured on (postprocess.state recomputes them).
+
+#: the states a product may name; kind -> {state: what it is}
+STATES = {
+    "settle": {"final": "the settled state (equilibrium under the settling's gravity)"},
+    "compress": {"final": "the compressed state the triaxial test starts from (friction restored)"},
+    "triaxial": {
+        "confined": "the end of the confinement to P: the shear's first record",
+        "elastic_limit": "the shear's first record at or past the elastic limit",
+        "peak": "the shear record of the largest q/p (the paper's q over p, wall stress); the summary's "
+                "peak_q_over_p is the largest control tick, within one record spacing of it",
+        "final": "the state the shear ended in (one step after its last record)",
+    },
+}
+
+
+@dataclass(frozen=True)
+class Field:
+    """A column of a contact table: ``(M,) + shape`` rows, its unit, dtype and description."""
+
+    name: str
+    shape: tuple
+    unit: str
+    dtype: str  # "i8" int64, "u1" uint8, "f8" float64
+    description: str
+
+
+CONTACT_COLUMNS = {c.name: c for c in (
+    Field("id", (2,), "1", "i8",
+          "YADE body ids (id1, id2); a wall contact has the wall's own body id (wall_id) as id1 and the sphere "
+          "as id2; a particle contact is listed as YADE lists it (id1 < id2 for contacts made by the collider)"),
+    Field("force_normal", (3,), "N", "f8",
+          "normal force on body id2 from id1 (YADE phys.normalForce; along the normal id1 → id2 when it pushes)"),
+    Field("force_tangential", (3,), "N", "f8", "tangential (shear) force on body id2 from id1 (YADE phys.shearForce)"),
+    Field("overlap", (), "m", "f8",
+          "r1 + r2 − |x2 − x1 + shift| of two spheres; r − |face − x| of a sphere and a wall (its inner face); "
+          "> 0 in compression"),
+    Field("sliding", (), "1", "u1",
+          "1 if |F_t| ≥ (1 − sliding_tol) μ |F_n| with |F_n| > 0 (μ, sliding_tol: the group's attributes, μ the "
+          "interparticle friction), else 0; frictionless walls' contacts are 0"),
+    Field("shift", (3,), "m", "f8",
+          "periodic cell only: the offset of id2's image, added to x2 − x1 for the branch vector (hSize · cellDist)"),
+)}
+
+#: attributes of a state's contact group: name -> (unit, description)
+STATE_ATTRS = {
+    "step": ("1", "YADE step of the state (the position frame of the same step holds its centres)"),
+    "time": ("s", "simulated time of the state"),
+    "mu": ("1", "interparticle friction coefficient in force at the state (for sliding)"),
+    "sliding_tol": ("1", "relative tolerance of the sliding test"),
+    "description": ("1", "what the state is (STATES)"),
+}
+#: the state's box, a dataset of its contact group: (lo, hi) of the wall faces (or the cell) per axis
+STATE_EDGES = Field("edges", (3, 2), "m", "f8", "(lo, hi) of the wall faces (or periodic cell) per axis at the state")
+
+#: the measures of a state (postprocess.state) -> the observable that records them
+STATE_MEASURES = {"phi_box": "solid_fraction", "phi_bulk": "solid_fraction_bulk", "coordination": "coordination",
+                  "coordination_nonrattler": "coordination_nonrattler", "fabric_eps": "fabric_eps",
+                  "sliding_fraction": "sliding_fraction"}
+#: the /summary entries that are a named state's measures: kind -> state -> {measure: summary key}
+STATE_SUMMARY = {
+    "settle": {"final": {"phi_box": "phi_box", "coordination": "coordination",
+                         "coordination_nonrattler": "coordination_nonrattler", "fabric_eps": "eps"}},
+    "compress": {"final": {"phi_box": "phi_reached", "phi_bulk": "phi_bulk_final", "coordination": "coordination_final",
+                           "coordination_nonrattler": "coordination_nonrattler_final",
+                           "fabric_eps": "fabric_eps_final"}},
+    "triaxial": {"confined": {"phi_box": "phi_confined", "coordination": "confine_coordination"}},
+}
+
+
+def state_path(state: str) -> str:
+    """HDF5 path of the contact group of ``state`` (a name of some kind's :data:`STATES`)."""
+    if not any(state in s for s in STATES.values()):
+        raise KeyError(f"{state!r} is not a named state of schema v{SCHEMA_VERSION}; allowed: "
+                       f"{sorted({k for s in STATES.values() for k in s})}")
+    return f"{CONTACTS}/{state}"
 
 
 def series_spec(group: str, name: str) -> Series:

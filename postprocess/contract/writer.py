@@ -33,6 +33,7 @@ import numpy as np
 
 from postprocess.contract import schema
 from postprocess.contract.atomic import DiskSpaceError, free_bytes
+from postprocess.contract.contacts import COMPRESSION
 from postprocess.contract.h5md import FileBusyError, SchemaError, decode_attr, open_h5, validate
 
 
@@ -337,9 +338,12 @@ class RunWriter:
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         t = g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=float, chunks=(256,))
         t.attrs["unit"] = "s"
-        rows = max(1, min(256, 2 ** 20 // (8 * max(1, int(np.prod(shape))))))
+        if "N" in spec.shape:   # a frame per chunk, compressed: a state's frame is ~50 kB at N = 2000
+            rows, filters = 1, COMPRESSION
+        else:
+            rows, filters = max(1, min(256, 2 ** 20 // (8 * max(1, int(np.prod(shape)))))), {}
         v = g.create_dataset("value", shape=(0,) + shape, maxshape=(None,) + shape, dtype=float,
-                             chunks=(rows,) + shape)
+                             chunks=(rows,) + shape, **filters)
         v.attrs["unit"] = spec.unit
         return g
 
@@ -375,10 +379,76 @@ class RunWriter:
         for k, v in values.items():
             self.append(k, step, time, v, group=group)
 
+    @_guarded("writing the walls' ids")
+    def write_wall_ids(self, wall_id):
+        """Store the YADE body ids of the six walls, ``(3, 2)`` [axis, side] (the contact tables' wall ids)."""
+        if schema.WALL_ID in self.f:
+            del self.f[schema.WALL_ID]
+        self.f.require_group(schema.CONTACTS).create_dataset("wall_id", data=np.asarray(wall_id, np.int64).reshape(3, 2))
+        self.f[schema.WALL_ID].attrs["unit"] = "1"
+
+    @_guarded("writing a state")
+    def write_state(self, state, step, time, table, edges, mu, sliding_tol, description=None, attrs=None):
+        """Store the contact table of the named state ``state`` (its positions are a frame of
+        ``particles/spheres/position``: :meth:`append` them at the same ``step``).
+
+        Parameters
+        ----------
+        state : str
+            A name of :data:`postprocess.contract.schema.STATES`.
+        step : int
+            YADE step of the state.
+        time : float
+            Its simulated time [s].
+        table : dict
+            Columns of :data:`postprocess.contract.schema.CONTACT_COLUMNS` of equal length
+            (:func:`postprocess.contract.contacts.contact_table`).
+        edges : ndarray (3, 2)
+            The box at the state [m].
+        mu, sliding_tol : float
+            Friction coefficient and relative tolerance of the sliding column [1].
+        description : str, optional
+            What the state is (default the schema's).
+        attrs : dict, optional
+            Further attributes (``eps_q``, ``q_over_p``: dimensionless, as the summary's keys).
+
+        A state written before (a resumed run that passed it again) is replaced.
+        """
+        path = schema.state_path(state)
+        unknown = sorted(set(table) - set(schema.CONTACT_COLUMNS))
+        if unknown:
+            raise KeyError(f"{unknown} are not contact columns of schema v{schema.SCHEMA_VERSION}; allowed: "
+                           f"{sorted(schema.CONTACT_COLUMNS)}")
+        n = {len(v) for v in table.values()}
+        if len(n) != 1:
+            raise ValueError(f"state {state!r}: columns of unequal length {n}")
+        if path in self.f:
+            del self.f[path]
+        g = self.f.require_group(path)
+        m = n.pop()
+        for name, data in table.items():
+            spec = schema.CONTACT_COLUMNS[name]
+            arr = np.asarray(data, dtype=spec.dtype).reshape((m,) + spec.shape)
+            self._ensure_space(arr.nbytes)
+            chunks = (min(m, 1 << 16),) + spec.shape if m else None     # one chunk up to 65 536 contacts
+            d = g.create_dataset(name, data=arr, chunks=chunks, **(COMPRESSION if m else {}))
+            d.attrs["unit"] = spec.unit
+        e = g.create_dataset("edges", data=np.asarray(edges, float).reshape(3, 2))
+        e.attrs["unit"] = schema.STATE_EDGES.unit
+        kinds = [s[state] for s in schema.STATES.values() if state in s]
+        g.attrs.update(step=int(step), time=float(time), mu=float(mu), sliding_tol=float(sliding_tol),
+                       description=description or kinds[0])
+        for k, v in (attrs or {}).items():
+            g.attrs[k] = _attr_value(v)
+
     @_guarded("truncating for a resume")
     def truncate(self, last_step):
-        """Drop every record with ``step > last_step`` (resume from a checkpoint)."""
+        """Drop every record and named state with ``step > last_step`` (resume from a checkpoint)."""
         self._handles.clear()
+        if schema.CONTACTS in self.f:
+            for name in [k for k, g in self.f[schema.CONTACTS].items()
+                         if hasattr(g, "keys") and int(g.attrs.get("step", -1)) > last_step]:
+                del self.f[schema.CONTACTS][name]
         def visit(name, obj):
             if hasattr(obj, "keys") and {"step", "time", "value"} <= set(obj.keys()):
                 keep = int(np.count_nonzero(obj["step"][()] <= last_step))

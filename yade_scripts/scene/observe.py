@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from postprocess.contract import conventions as C
-from postprocess.contract import measures
+from postprocess.contract import contacts, measures
 from postprocess.contract.partition import partition
 
 #: |F_t| ≥ (1 − SLIDE_TOL) μ F_n counts as sliding (schema: sliding_fraction)
@@ -302,6 +302,7 @@ def state(O, walls, spheres, L0, mu, with_contacts=True):
     if with_contacts:
         pp, wall = extract(O, walls, spheres)
         out = observables(pos, spheres.radius, faces, F, pp, wall, mu, L0=L0)
+        out["_pp"], out["_wall"] = pp, wall   # for a named state's contact table (contact_table)
     else:
         sig = wall_stress(faces, F) if F is not None else walls.stress(O)
         L = faces[:, 1] - faces[:, 0]
@@ -319,6 +320,28 @@ def state(O, walls, spheres, L0, mu, with_contacts=True):
     out["_faces"] = faces
     out["_pos"] = pos
     return out
+
+
+def wall_ids(walls):
+    """The YADE body ids of the boundary's six walls, (3, 2) [axis, side]; None for a periodic cell."""
+    ids = getattr(walls, "ids", None)
+    return None if ids is None else np.asarray(ids, int).reshape(3, 2)
+
+
+def contact_table(obs, spheres, walls, mu):
+    """The contact table (:func:`postprocess.contract.contacts.contact_table`) of a record ``obs``
+    of :func:`state` with contacts, at friction ``mu``."""
+    return contacts.contact_table(spheres.ids, spheres.radius, obs["_pos"], obs["_faces"], obs["_pp"], obs["_wall"],
+                                  wall_ids(walls), mu, SLIDE_TOL)
+
+
+def current_table(O, walls, spheres, mu):
+    """Positions (N, 3) [m], box faces (3, 2) [m] and contact table of the scene as it is now
+    (one pass over the interactions)."""
+    pos, faces = spheres.positions(), walls.faces(O)
+    pp, wall = extract(O, walls, spheres)
+    obs = {"_pos": pos, "_faces": faces, "_pp": pp, "_wall": wall}
+    return pos, faces, contact_table(obs, spheres, walls, mu)
 
 
 def append(writer, O, obs):

@@ -51,6 +51,7 @@ import numpy as np
 from postprocess.contract import units
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
+from yade_scripts.stages import states
 from yade_scripts.stages.skeleton import (Instability, Phase, RunControl, Stage, at_first_tick, exit_status,
                                           input_checkpoint)
 
@@ -379,6 +380,7 @@ class CellStage(Stage):
         obs = self.record()
         if obs["coordination"] < 2.0:
             raise Instability(f"the compacted cell is no contact network: coordination {obs['coordination']:.3g}")
+        states.write_record(self.writer, O, "final", obs, self.spheres, self.cell, self.mu_now)
         out = dict(preparation="cell-compaction", phi_reached=obs["solid_fraction"],
                    phi_bulk_final=obs["solid_fraction_bulk"], p_final=obs["mean_pressure"],
                    coordination_final=obs["coordination"],

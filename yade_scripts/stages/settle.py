@@ -69,7 +69,9 @@ import numpy as np
 
 from yade_scripts.core import layout
 from yade_scripts.scene import models
+from yade_scripts.scene.boundary import Walls
 from yade_scripts.scene.params import ParameterError, validate_parameter
+from yade_scripts.stages import states
 from yade_scripts.stages.skeleton import Instability, Phase, RunControl, Stage, exit_status
 
 UB_TOL = 1e-2      # equilibrium criteria (module docstring; measured in docs/packings.md, "Settling")
@@ -288,7 +290,7 @@ class SettleStage(Stage):
         faces, rad = s["faces"], np.asarray(pk["radius"], float)
         self.meta.update(mass=float(sum(b.state.mass for b in O.bodies if b.shape.__class__.__name__ == "Sphere")),
                          H=float(faces[2, 1] - faces[2, 0]), D=2.0 * float(rad.mean()), faces=faces.tolist())
-        self._ids, self._rad = s["sphere_ids"], rad
+        self._ids, self._rad, self._wall_ids = s["sphere_ids"], rad, s["wall_ids"]
         m = models.GLASS
         prm = dict(model=cfg.model, ub_tol=cfg.ub_tol, ke_tol=cfg.ke_tol, max_steps=cfg.max_steps,
                    min_steps=cfg.min_steps, record_every=cfg.record_every, damping=cfg.damping, dt_safety=cfg.dt_safety,
@@ -307,6 +309,7 @@ class SettleStage(Stage):
         w = self.writer
         w.write_particles(self._ids, self._rad)
         w.set_box(periodic=(False, False, False))
+        w.write_wall_ids(self._wall_ids)
         self.obs, self.arrays = observe_state(O, self.cfg.g)
         a = self.arrays
         self.meta["pos0"] = a["positions"].tolist()
@@ -399,6 +402,10 @@ class SettleStage(Stage):
         if O.iter > 0:  # (no gravity step: the step-0 record is the final state)
             w.append("position", O.iter, O.time, self.arrays["positions"], group="particles")
             w.append("edges", O.iter, O.time, np.asarray(self.meta["faces"]), group="box")
+        # the settled state's contacts beside its positions (the frame just written)
+        mu = models.sphere_friction(O)
+        states.write(w, "final", int(O.iter), float(O.time), self.arrays["positions"], self.arrays["faces"],
+                     states.table_of_arrays(self.arrays, Walls.detect(O).ids, mu), mu, frame=False)
         save_atomic(O, checkpoint_path(self.out))
         super().finish(summary)
 

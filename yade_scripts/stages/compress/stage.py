@@ -24,6 +24,7 @@ from yade_scripts.scene.boundary import Walls
 from yade_scripts.scene.observe import Spheres
 from yade_scripts.stages.compress.compaction import Compact, Relax
 from yade_scripts.stages.compress.config import CompressConfig
+from yade_scripts.stages import states
 from yade_scripts.stages.compress.handover import Fade, Hold, Load
 from yade_scripts.stages.skeleton import (TAG_PHASE, Instability, RunControl, Stage, at_first_tick, input_checkpoint,
                                           input_parameters, save_atomic)
@@ -123,6 +124,7 @@ class CompressStage(Stage):
     def begin(self, O):
         self.writer.write_particles(self.spheres.ids, self.spheres.radius)
         self.writer.set_box()
+        self.writer.write_wall_ids(self.walls.ids)
         if self.cfg.preparation == "compaction":
             models.set_friction(self.cfg.mu_compaction)   # the checkpoints keep it (materials and contacts)
         else:
@@ -217,6 +219,7 @@ class CompressStage(Stage):
         if self.cfg.require_load and obs["coordination"] < 2.0:
             self.refuse_unloaded(obs, reasons)
         self.final = obs
+        states.write_record(self.writer, self.O, "final", obs, self.spheres, self.walls, self.mu_now)
         return self.summary_entries(obs, reasons)
 
     def refuse_unloaded(self, obs, reasons):

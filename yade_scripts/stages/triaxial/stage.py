@@ -24,6 +24,7 @@ from yade_scripts.scene import assemble as scene
 from yade_scripts.scene import boundary, models, observe
 from yade_scripts.scene import params as PRM
 from yade_scripts.scene.observe import Spheres
+from yade_scripts.stages import states
 from yade_scripts.stages.skeleton import (RunControl, Stage, at_first_tick, input_checkpoint, input_parameters,
                                           insert_before_integrator, install_hook, save_atomic)
 from yade_scripts.stages.triaxial import checks, records
@@ -124,6 +125,8 @@ class TriaxialStage(Stage):
     def begin(self, O):
         self.writer.write_particles(self.spheres.ids, self.spheres.radius)
         self.writer.set_box(periodic=(self.cfg.boundary == "periodic",) * 3)
+        if observe.wall_ids(self.walls) is not None:
+            self.writer.write_wall_ids(observe.wall_ids(self.walls))
 
     # -- the phases ----------------------------------------------------------------------------
     def phase(self, name):
@@ -137,9 +140,9 @@ class TriaxialStage(Stage):
         ph = Shear(self)
         ph.setup(started)
         if self.n_records == 0:
-            obs0 = self.record(0.0)
-            self.writer.append("position", self.O.iter, self.O.time, obs0["_pos"], group="particles")
-            self.writer.flush()
+            obs0 = self.record(0.0)   # the confined state: its positions and contacts
+            states.write_record(self.writer, self.O, "confined", obs0, self.spheres, self.walls, self.meta["mu"],
+                                attrs=self.state_attrs(obs0))
             if self.vtk_pending and self.vtk_pending[0] <= 0.0:
                 self.vtk_maybe(0.0)
         warm_up_detector()
@@ -183,7 +186,33 @@ class TriaxialStage(Stage):
         p = obs["mean_pressure"]
         records.add_curve(self.curves, eq, obs["stress"], obs["stress_normal"], obs["stress_tangential"])
         self.last_qp = float(C.deviator_q(obs["stress"])) / p if p > 0 else float("nan")
+        self.keep_states(obs, eq)
         return obs
+
+    # -- the named states (yade_scripts/stages/states.py) -------------------------------------
+    def state_attrs(self, obs):
+        """The attributes of a state at the record ``obs``: its ε_q and the paper's q/p (wall stress)."""
+        p = obs["mean_pressure"]
+        return {"eps_q": float(C.deviatoric_strain(obs["strain"])),
+                "q_over_p": float(C.deviator_q(obs["stress"])) / p if p > 0 else float("nan")}
+
+    def name_state(self, state, eps_q=None, step=None):
+        """Store the state ``state`` (a name of ``schema.STATES["triaxial"]``, e.g. the elastic
+        limit) at the first shear record at or past the deviatoric strain ``eps_q`` or the step
+        ``step`` (kept over a resume); with neither, at the next record."""
+        self.meta.setdefault("state_targets", {})[state] = {"eps_q": eps_q, "step": step}
+
+    def keep_states(self, obs, eq):
+        """After each shear record: keep it as the peak if its q/p is the largest so far, and as
+        every state :meth:`name_state` asked for that it reaches."""
+        m, qp = self.meta, self.last_qp
+        if math.isfinite(qp) and qp > m.get("peak_record_q_over_p", -math.inf):
+            m["peak_record_q_over_p"] = qp
+            states.keep(m, "peak", self.O, obs, self.spheres, self.walls, m["mu"], self.state_attrs(obs))
+        for state, t in list(m.get("state_targets", {}).items()):
+            if ((t["eps_q"] is None or eq >= t["eps_q"]) and (t["step"] is None or self.O.iter >= t["step"])):
+                states.keep(m, state, self.O, obs, self.spheres, self.walls, m["mu"], self.state_attrs(obs))
+                del m["state_targets"][state]
 
     def record_confinement(self):
         """Append one record of the confinement path (``confine_*`` series) and flush."""
@@ -230,7 +259,8 @@ class TriaxialStage(Stage):
 
     # -- the end -------------------------------------------------------------------------------
     def summary(self, reasons):
-        self.writer.append("position", self.O.iter, self.O.time, self.spheres.positions(), group="particles")
+        states.write_kept(self.writer, self.meta)    # the peak (and named states), before the final frame
+        states.write_now(self.writer, self.O, "final", self.spheres, self.walls, self.meta["mu"])
         return summaries.summary(self, reasons)
 
     def finish(self, summary):
