@@ -2,11 +2,14 @@
 
     python -m postprocess.compare A.h5 B.h5 [--summary]      # make compare A=... B=...
 
-Every time series (``/observables``, ``/particles``, ``/box``: step, time and value) and
-the particles' static data are compared with ``numpy.array_equal``; ``--summary`` also
-compares the numeric ``/summary`` attributes (wall times and provenance excepted). Prints
-one line per difference and exits 1 if there is any, 0 if the products agree. Used to show
-that a refactoring changed no result (docs/architecture.md).
+Every time series (``/observables``, ``/particles``, ``/box``: step, time and value), the
+particles' static data and the named states' contact tables are compared with
+``numpy.array_equal``; ``--summary`` also compares the numeric ``/summary`` attributes (wall
+times and provenance excepted). Prints one line per difference and exits 1 if there is any,
+0 if the products agree. What B only adds — a dataset A does not have, or frames of a series
+at steps A has none at, with every frame A has equal — is listed apart ("+") and is no
+difference: the products are then "equal apart from the additions" (``--strict`` counts
+them as differences). Used to show that a change changed no result (docs/architecture.md).
 """
 from __future__ import annotations
 
@@ -31,14 +34,40 @@ def datasets(f):
     return out
 
 
-def compare(a, b, summary=False):
-    """Differences between the products at paths ``a`` and ``b`` (a list of strings)."""
+def added_frames(da, db, group):
+    """The steps B's series ``group`` adds to A's, if every frame of A is in B unchanged; else None."""
+    sa, sb = da[f"{group}/step"], db[f"{group}/step"]
+    at = np.searchsorted(sb, sa)
+    if len(sa) >= len(sb) or np.any(at >= len(sb)) or not np.array_equal(sb[np.minimum(at, len(sb) - 1)], sa):
+        return None
+    for k in ("time", "value"):
+        x, y = da[f"{group}/{k}"], db[f"{group}/{k}"]
+        if x.shape[1:] != y.shape[1:] or not np.array_equal(x, y[at], equal_nan=x.dtype.kind == "f"):
+            return None
+    return np.delete(sb, at).tolist()
+
+
+def compare(a, b, summary=False, added=None):
+    """Differences between the products at paths ``a`` and ``b`` (a list of strings).
+
+    ``added``: a list to which what B only adds is appended instead (datasets only B has,
+    frames B's series add with A's unchanged); by default they are differences.
+    """
     diffs = []
+    extra = diffs if added is None else added
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
         da, db = datasets(fa), datasets(fb)
+        series = {k.rpartition("/")[0] for k in set(da) & set(db) if k.endswith("/step")
+                  and k[:-4] + "value" in da and k[:-4] + "value" in db and da[k].shape != db[k].shape}
+        for g in sorted(series):
+            steps = added_frames(da, db, g)
+            if steps is not None:
+                extra.append(f"{g}: frames added at steps {steps}")
+                for k in ("step", "time", "value"):
+                    del da[f"{g}/{k}"], db[f"{g}/{k}"]
         for k in sorted(set(da) | set(db)):
             if k not in da or k not in db:
-                diffs.append(f"{k}: only in {'A' if k in da else 'B'}")
+                (diffs if k in da else extra).append(f"{k}: only in {'A' if k in da else 'B'}")
                 continue
             x, y = da[k], db[k]
             if x.shape != y.shape:
@@ -63,11 +92,17 @@ def main(argv=None):
     ap.add_argument("a")
     ap.add_argument("b")
     ap.add_argument("--summary", action="store_true", help="compare the numeric /summary entries too")
+    ap.add_argument("--strict", action="store_true", help="what B only adds is a difference too")
     args = ap.parse_args(argv)
-    diffs = compare(args.a, args.b, args.summary)
+    added = None if args.strict else []
+    diffs = compare(args.a, args.b, args.summary, added=added)
+    for d in added or ():
+        print(f"+ {d}")
     for d in diffs:
         print(d)
-    print(f"{args.a} vs {args.b}: {'equal' if not diffs else f'{len(diffs)} difference(s)'}")
+    verdict = f"{len(diffs)} difference(s)" if diffs else "equal" + (
+        f" apart from {len(added)} addition(s) in B (+)" if added else "")
+    print(f"{args.a} vs {args.b}: {verdict}")
     return 1 if diffs else 0
 
 
