@@ -125,17 +125,17 @@ def failures(results):
 def table(results):
     """The printed table of :func:`check`'s results (lines)."""
     cols = list(HEADINGS)
-    lines = [f"{'state':<10} {'step':>8} {'source':<10} " + " ".join(f"{HEADINGS[c]:>10}" for c in cols)]
+    lines = [f"{'state':<14} {'step':>8} {'source':<8} " + " ".join(f"{HEADINGS[c]:>10}" for c in cols)]
     for r in results:
-        extra = " ".join(f"{k} = {r['attrs'][k]:.6g}" for k in ("eps_q", "q_over_p") if k in r["attrs"])
+        extra = ", ".join(f"{k} = {r['attrs'][k] + 0.0:.6g}" for k in ("eps_q", "q_over_p") if k in r["attrs"])
         for k, (src, vals) in enumerate((("stored", r["recomputed"]), ("summary", r["summary"]),
                                          ("record", r["record"]))):
             if k and not vals:
                 continue
-            head = f"{r['state']:<10} {r['step']:>8}" if k == 0 else " " * 19
-            lines.append(f"{head} {src:<10} " + " ".join(f"{vals[c]:>10.6f}" if c in vals else f"{'—':>10}"
+            head = f"{r['state']:<14} {r['step']:>8}" if k == 0 else " " * 23
+            lines.append(f"{head} {src:<8} " + " ".join(f"{vals[c]:>10.6f}" if c in vals else f"{'—':>10}"
                                                          for c in cols))
-        lines.append(f"{'':19} {r['n_contacts']} contacts{'; ' + extra if extra else ''}")
+        lines.append(f"{'':23} {r['n_contacts']} contacts{'; ' + extra if extra else ''}")
     return lines
 
 
