@@ -390,6 +390,10 @@ study-report: $(SETUP) ## convergence tables (docs/study/study.json) and chart (
 	$(STUDY_REPORT)
 # --- end study ---
 
+.PHONY: states
+states: | $(SETUP) ## the named states of the settled, compressed and triaxial products of P, N, SEED, ...: φ, Z, ε and sliding recomputed from their stored positions and contacts beside the products' values (docs/states.md)
+	@$(PY) -m postprocess.state $(or $(wildcard $(SETTLED) $(COMPRESSED) $(TRIAX).h5),$(error make states: no product of P=$(P) N=$(N) SEED=$(SEED) MODEL=$(MODEL) yet: make triaxial first))
+
 .PHONY: compare
 compare: | $(SETUP) ## compare two products series by series, A=x.h5 B=y.h5 (exit 1 if any series or summary differs)
 	@test -n "$(A)" -a -n "$(B)" || { echo "make compare: give A=<product.h5> B=<product.h5>" >&2; exit 2; }

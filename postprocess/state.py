@@ -1,6 +1,6 @@
 """The named states of a product, measured again from their stored positions and contacts alone.
 
-    python -m postprocess.state PRODUCT.h5 [--state NAME]
+    python -m postprocess.state PRODUCT.h5 [PRODUCT.h5 ...] [--state NAME]     # make states
 
 For every state the product stores (:data:`postprocess.contract.schema.STATES`: the settled
 and compressed states, the triaxial test's confined, peak and final states) this prints
@@ -139,16 +139,13 @@ def table(results):
     return lines
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m postprocess.state", description=__doc__.split("\n")[0])
-    ap.add_argument("product", help="a settled, compressed or triaxial product (.h5)")
-    ap.add_argument("--state", action="append", help="only this state (repeatable; default all it stores)")
-    a = ap.parse_args(argv)
-    results = check(a.product, a.state)
+def report(path, names=None):
+    """Print the states of one product (:func:`check`, :func:`table`); return the exit status (0: all agree)."""
+    results = check(path, names)
     if not results:
-        print(f"{a.product}: stores no state (made before products held their states: rerun its stage)")
+        print(f"{path}: stores no state (made before products held their states: rerun its stage)")
         return 1
-    print(f"{a.product} ({results[0]['kind']}): 'stored' = recomputed from the stored positions and contacts")
+    print(f"{path} ({results[0]['kind']}): 'stored' = recomputed from the stored positions and contacts")
     print("\n".join(table(results)))
     bad = failures(results)
     worst = max((d for r in results for d in r["worst"].values()), default=0.0)
@@ -156,6 +153,14 @@ def main(argv=None):
     print("\n".join(bad) if bad else f"every reported value recomputed within tolerance ({tol}); largest "
                                      f"difference {worst:.3g}")
     return 1 if bad else 0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.state", description=__doc__.split("\n")[0])
+    ap.add_argument("products", nargs="+", help="settled, compressed or triaxial products (.h5)")
+    ap.add_argument("--state", action="append", help="only this state (repeatable; default all it stores)")
+    a = ap.parse_args(argv)
+    return max(report(p, a.state) for p in a.products)
 
 
 if __name__ == "__main__":

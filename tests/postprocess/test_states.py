@@ -165,3 +165,37 @@ def test_compare_lists_additions_apart(tmp_path, capsys):
     assert compare.main([a, b]) == 0 and "equal apart from" in capsys.readouterr().out
     assert compare.main([a, b, "--strict"]) == 1
     assert compare.main([b, a]) == 1            # what A lacks is a difference the other way round
+
+
+class _Scene:
+    """What :func:`yade_scripts.stages.states.keep` reads of a scene: the step, time, spheres and walls."""
+
+    def __init__(self, s, step):
+        self.iter, self.time = step, step * 1e-8
+        self.ids, self.radius, self.wall_id = s["ids"], s["radius"], s["wall_id"]
+
+
+def test_a_kept_state_survives_the_checkpoint_json_and_is_written_in_step_order(tmp_path):
+    s = cubic_scene(2)
+    scene = _Scene(s, 70)
+    walls = type("W", (), {"ids": s["wall_id"]})()
+    obs = {"_pos": s["pos"], "_faces": s["faces"], "_pp": s["pp"], "_wall": s["wall"]}
+    meta = {}
+    stage_states.keep(meta, "peak", scene, obs, scene, walls, MU, {"q_over_p": 0.31})
+    stage_states.keep(meta, "elastic_limit", _Scene(s, 40), obs, scene, walls, MU)
+    meta = json.loads(json.dumps(meta))                 # what a checkpoint's O.tags hold, and a resume reads
+    w = RunWriter(str(tmp_path / "t.h5"), kind="triaxial")
+    w.write_particles(s["ids"], s["radius"])
+    w.set_box()
+    w.write_wall_ids(s["wall_id"])
+    t = contacts.contact_table(s["ids"], s["radius"], s["pos"], s["faces"], s["pp"], s["wall"], s["wall_id"], MU, TOL)
+    stage_states.write(w, "confined", 40, 0.0, s["pos"], s["faces"], t, MU)
+    assert stage_states.write_kept(w, meta) == ["elastic_limit", "peak"] and meta[stage_states.KEPT] == {}
+    w.finish()
+    with Product(str(tmp_path / "t.h5")) as p:
+        assert p.states() == ["confined", "elastic_limit", "peak"]
+        assert p.series("position", "particles")[0].tolist() == [40, 70]     # the elastic limit shares a frame
+        peak = p.state("peak")
+        assert peak["attrs"]["q_over_p"] == 0.31
+        for k, v in t.items():
+            assert np.array_equal(peak["contacts"][k], v)
