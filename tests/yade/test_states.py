@@ -92,3 +92,35 @@ def test_the_cli_prints_every_state(chain, capsys):
     for name in ("confined", "elastic_limit", "peak", "final"):
         assert name in out
     assert "within tolerance" in out
+
+
+@pytest.mark.slow
+def test_an_interrupted_shear_keeps_its_states_over_the_resume(chain, tmp_path):
+    """SIGTERM late in the shear (a checkpoint with the kept peak in its meta), rerun: the product
+    still holds its states, the peak is its record of the largest q/p, and every measure agrees."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1")
+    out = str(tmp_path / "cut.h5")
+    cmd = [sys.executable, "-m", "yade_scripts.stages.triaxial", "--compressed", chain["compressed"], "--P-kPa", "800",
+           "--I", "1e-3", "--max-strain", "0.03", "--record-strain", "5e-4", "--out", out, "--progress-seconds", "1"]
+    p = subprocess.Popen(cmd, env=env, cwd=root, stderr=subprocess.PIPE, text=True)
+    for line in p.stderr:
+        m = re.search(r"ε_q=([0-9.]+)", line)
+        if m and float(m.group(1)) >= 0.015 and os.path.exists(out + ".part"):
+            break
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=300)
+    if p.returncode == 0:
+        pytest.skip("the shear ended before it could be interrupted")
+    subprocess.run(cmd + ["--progress-seconds", "60"], env=env, cwd=root, check=True, capture_output=True)
+    with Product(out) as prod:
+        assert prod.summary["resumed_at_steps"].size == 1
+        rec_steps, _, sig = prod.series("stress")
+        assert prod.state("peak")["step"] == rec_steps[int(np.argmax(C.deviator_q(sig) / C.mean_pressure(sig)))]
+        assert prod.states() == ["confined", "peak", "final"]
+    assert state.failures(state.check(out)) == []

@@ -22,9 +22,9 @@ from yade_scripts.scene import models, observe
 from yade_scripts.scene import params as PRM
 from yade_scripts.scene.boundary import Walls
 from yade_scripts.scene.observe import Spheres
+from yade_scripts.stages import states
 from yade_scripts.stages.compress.compaction import Compact, Relax
 from yade_scripts.stages.compress.config import CompressConfig
-from yade_scripts.stages import states
 from yade_scripts.stages.compress.handover import Fade, Hold, Load
 from yade_scripts.stages.skeleton import (TAG_PHASE, Instability, RunControl, Stage, at_first_tick, input_checkpoint,
                                           input_parameters, save_atomic)

@@ -198,8 +198,9 @@ class TriaxialStage(Stage):
 
     def name_state(self, state, eps_q=None, step=None):
         """Store the state ``state`` (a name of ``schema.STATES["triaxial"]``, e.g. the elastic
-        limit) at the first shear record at or past the deviatoric strain ``eps_q`` or the step
-        ``step`` (kept over a resume); with neither, at the next record."""
+        limit) at the first shear record at or past the deviatoric strain ``eps_q`` [1] and the
+        step ``step`` (either may be None; with neither, the next record). The request is kept
+        in ``meta``, so over a resume too; a second request for a name replaces the first."""
         self.meta.setdefault("state_targets", {})[state] = {"eps_q": eps_q, "step": step}
 
     def keep_states(self, obs, eq):
