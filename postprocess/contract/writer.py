@@ -167,6 +167,8 @@ class RunWriter:
         os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
         if resume and os.path.exists(self.part):
             self._reopen()
+            if self.n is None and schema.SPHERES in self.f and "radius" in self.f[schema.SPHERES]:
+                self.n = len(self.f[schema.SPHERES]["radius"])   # an (N, ...) series may begin after the resume
             try:
                 self.f[schema.H5MD].attrs["complete"] = False
             except OSError as e:

@@ -199,3 +199,14 @@ def test_a_kept_state_survives_the_checkpoint_json_and_is_written_in_step_order(
         assert peak["attrs"]["q_over_p"] == 0.31
         for k, v in t.items():
             assert np.array_equal(peak["contacts"][k], v)
+
+
+def test_a_resumed_writer_knows_the_particle_count(tmp_path):
+    """A compressed product's first position frame comes at its end, after any resume."""
+    s = cubic_scene(2)
+    w = RunWriter(str(tmp_path / "r.h5"), kind="compress")
+    w.write_particles(s["ids"], s["radius"])
+    w.close()
+    w = RunWriter(str(tmp_path / "r.h5"), kind="compress", resume=True)
+    w.append("position", 5, 0.0, s["pos"], group="particles")
+    w.finish()
