@@ -391,9 +391,9 @@ study-report: $(SETUP) ## convergence tables (docs/study/study.json) and chart (
 	$(STUDY_REPORT)
 # --- end study ---
 
-.PHONY: states
-states: | $(SETUP) ## the named states of the settled, compressed and triaxial products of P, N, SEED, ...: φ, Z, ε and sliding recomputed from their stored positions and contacts beside the products' values (docs/states.md)
-	@$(PY) -m postprocess.state $(or $(wildcard $(SETTLED) $(COMPRESSED) $(TRIAX).h5),$(error make states: no product of P=$(P) N=$(N) SEED=$(SEED) MODEL=$(MODEL) yet: make triaxial first))
+.PHONY: state
+state: | $(SETUP) ## the named states of the settled, compressed and triaxial products of P, N, SEED, ...: φ, Z, ε and sliding recomputed from their stored positions and contacts beside the products' values (docs/states.md)
+	@$(PY) -m postprocess.state $(or $(wildcard $(SETTLED) $(COMPRESSED) $(TRIAX).h5),$(error make state: no product of P=$(P) N=$(N) SEED=$(SEED) MODEL=$(MODEL) yet: make triaxial first))
 
 .PHONY: compare
 compare: | $(SETUP) ## compare two products series by series, A=x.h5 B=y.h5 (exit 1 if any series or summary differs)

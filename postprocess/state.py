@@ -1,6 +1,6 @@
 """The named states of a product, measured again from their stored positions and contacts alone.
 
-    python -m postprocess.state PRODUCT.h5 [PRODUCT.h5 ...] [--state NAME]     # make states
+    python -m postprocess.state PRODUCT.h5 [PRODUCT.h5 ...] [--state NAME]     # make state
 
 For every state the product stores (:data:`postprocess.contract.schema.STATES`: the settled
 and compressed states, the triaxial test's confined, peak and final states) this prints
