@@ -242,3 +242,28 @@ def test_a_live_part_is_readable_while_its_writer_runs(tmp_path):
     finally:
         p.kill()
         p.wait()
+
+
+def test_the_rerun_after_a_full_disk_removes_the_failed_leftover(small_fs):
+    """A full disk leaves ``<product>.part.failed``; the successful rerun of the same product
+    removed nothing, and the leftover stayed beside the finished product."""
+    out = small_fs / "run" / "settled.h5"
+    fill = small_fs / "fill"
+    fill.write_bytes(b"\0" * (free_bytes(small_fs) - 1_500_000))
+    n = 2000
+    w = RunWriter(str(out), "packing", {"x": 1}, n_particles=n)
+    w.write_particles(np.arange(n), np.full(n, 1e-4))
+    w.set_box()
+    with pytest.raises(WriteError):
+        for i in range(1000):
+            w.append("position", i, i * 1e-3, np.random.default_rng(i).random((n, 3)), group="particles")
+            w.flush()
+    assert os.path.exists(f"{out}.part.failed")
+    fill.unlink()                                   # space freed: the rerun
+    w = RunWriter(str(out), "packing", {"x": 1}, n_particles=n)
+    w.write_particles(np.arange(n), np.full(n, 1e-4))
+    w.set_box()
+    w.append("position", 0, 0.0, np.zeros((n, 3)), group="particles")
+    w.finish()
+    assert out.exists()
+    assert not os.path.exists(f"{out}.part.failed"), os.listdir(out.parent)

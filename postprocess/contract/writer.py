@@ -439,13 +439,16 @@ class RunWriter:
 
     @_guarded("finishing")
     def finish(self):
-        """Mark the file complete, close it and rename ``.part`` to the final name: the product is whole."""
+        """Mark the file complete, close it and rename ``.part`` to the final name: the product is
+        whole (an earlier run's ``.part.failed`` is removed)."""
         if self.f is None:  # closed already (close() then finish()): reopen to mark it
             self.f = open_h5(self.part, "a")
         self.f[schema.H5MD].attrs["complete"] = True
         self.f.flush()
         self.close()
         os.replace(self.part, self.path)
+        if os.path.exists(self.part + ".failed"):   # an earlier run's leftover (a full disk): the product is whole now
+            os.remove(self.part + ".failed")
         return self.path
 
     def __enter__(self):
