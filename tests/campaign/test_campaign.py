@@ -228,17 +228,27 @@ if target == "triaxial" and kv["P"] == os.environ.get("FAKE_FAIL_P"):
     print("triaxial: UNSTABLE: kinetic energy grew 1e6x in 100 steps", file=sys.stderr)
     sys.exit(2)
 os.makedirs(os.path.dirname(path), exist_ok=True)
-if target == "triaxial":
+# a stage's product records the SHA-256 of the file it read (its input) and where that is
+source = {{"settle": run.packing_file(), "compress": run.settled()[:-3] + ".yade.gz",
+          "triaxial": run.compressed()[:-3] + ".yade.gz"}}.get(target)
+if source is not None:
     import numpy as np
     from postprocess.contract.writer import RunWriter
-    w = RunWriter(path, kind="triaxial", parameters={{"P": from_kPa(float(kv["P"]))}})
+    import hashlib
+    ident = {{"input_sha256": hashlib.sha256(open(source, "rb").read()).hexdigest(),
+             "input_file": os.path.relpath(source, os.path.dirname(path))}} if os.path.exists(source) else {{}}
+    w = RunWriter(path, kind={{"settle": "settle", "compress": "compress"}}.get(target, "triaxial"),
+                  parameters={{"P": from_kPa(float(kv.get("P", 800))), **ident}})
     w.write_particles(np.arange(2), np.full(2, 1e-4))
     w.set_box()
-    w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
-              yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001)
+    if target == "triaxial":
+        w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
+                  yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001)
+    else:   # the checkpoint the next stage reads: other bytes at every build
+        open(path[:-3] + ".yade.gz", "w").write(repr(time.time()))
     w.finish()
 else:
-    open(path + ".part", "w").write("x")
+    open(path + ".part", "w").write(repr(time.time()))
     os.replace(path + ".part", path)
 with open(os.environ["FAKE_LOG"], "a") as fh:
     fh.write(json.dumps({{"target": path, "start": t0, "end": time.time()}}) + "\n")
@@ -286,6 +296,72 @@ def test_runner_builds_each_state_once_then_lines_concurrently(fake_make, in_tmp
     # nothing again on a third pass: every product is whole
     R.run(C.load(TINY), jobs=2, make=fake_make, log=lambda m: None)
     assert len(_calls(in_tmp)) == len(calls)
+
+
+def test_a_product_whose_input_changed_is_rebuilt_with_everything_after_it(fake_make, in_tmp):
+    """The packing replaced under the same name: the runner took every existing product as done
+    and printed the old run's q/p; now the settled state, the compressed state and the line are
+    out of date (their recorded input changed), said so, and rebuilt in order."""
+    camp = C.load(TINY, "3")
+    sts, _ = R.run(camp, jobs=1, make=fake_make, log=lambda m: None)
+    assert sts[3][0] == "done"
+    first = len(_calls(in_tmp))
+    packing, settled, compressed, line = (n for n in camp.chain(camp.lines[3].node))
+    assert all(n.done() for n in (packing, settled, compressed, line))
+    with open(packing.product, "w") as fh:             # another seed's file at the same path
+        fh.write("another packing")
+    assert not settled.done() and "its input" in settled.stale() and "changed since it was built" in settled.stale()
+    assert C.node_state(settled) == ("pending", f"out of date: {settled.stale()}")
+    msgs = []
+    sts, _ = R.run(C.load(TINY, "3"), jobs=1, make=fake_make, log=msgs.append)
+    rebuilt = [c["target"] for c in _calls(in_tmp)[first:]]
+    assert rebuilt == [settled.product, compressed.product, line.product], rebuilt
+    assert any("out of date" in m and settled.product in m for m in msgs), msgs
+    assert sts[3][0] == "done" and all(n.done() for n in (packing, settled, compressed, line))
+
+
+def test_locked_rebuilds_what_make_found_out_of_date_and_keeps_only_a_current_product(in_tmp, monkeypatch, capsys):
+    """``runner locked`` kept any product that existed when its turn came ("built by another runner
+    while this one waited; kept"), even one make had found out of date before any wait."""
+    import hashlib
+    from postprocess.contract.writer import RunWriter
+    monkeypatch.delenv(R.HELD_ENV, raising=False)
+    src, product = in_tmp / "runs" / "packings" / "pk.h5", str(in_tmp / "runs" / "pk" / "settled.h5")
+    os.makedirs(src.parent)
+    src.write_text("seed 1")
+    marker = str(in_tmp / "ran")
+    cmd = [PY, "-c", f"open({marker!r}, 'a').write('x')"]
+
+    def file_sha256(path):
+        return hashlib.sha256(open(path, "rb").read()).hexdigest()
+
+    def build(sha):
+        w = RunWriter(product, "settle", {"input_sha256": sha, "input_file": os.path.relpath(src, os.path.dirname(product))})
+        w.finish()
+
+    def ran():
+        return open(marker).read() if os.path.exists(marker) else ""
+
+    build(file_sha256(src))           # there before: make asks for it again (a prerequisite is newer)
+    assert R.locked(product, cmd) == 0 and ran() == "x"
+    assert "is out of date (make found a prerequisite newer than it); rebuilding" in capsys.readouterr().err
+    src.write_text("seed 2")          # its input replaced: the message says so
+    assert R.locked(product, cmd) == 0 and ran() == "xx"
+    assert f"its input {src} changed since it was built" in capsys.readouterr().err
+    for current, runs in ((True, "xx"), (False, "xxx")):   # built while this one waited: kept if current
+        os.remove(product)
+        holder = ProductLock(product)
+        holder.acquire()
+        sha = file_sha256(src) if current else "0" * 64
+        t = threading.Timer(1.0, lambda: (build(sha), holder.release()))
+        t.start()
+        assert R.locked(product, cmd) == 0
+        t.join()
+        err = capsys.readouterr().err
+        assert ran() == runs, err
+        assert ("from the current input; kept" in err) if current else ("but its input" in err and "rebuilding" in err)
+    killed = [PY, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGTERM)"]
+    assert R.locked(str(in_tmp / "runs" / "other.h5"), killed) == 128 + 15   # a shell's status, not Python's -15
 
 
 def test_a_failed_line_fails_alone_with_its_reason_and_log(fake_make, in_tmp):
@@ -542,8 +618,14 @@ def test_runner_stopped_by_sigterm_stops_its_builds_and_reruns(fake_make, in_tmp
         pytest.fail("the runner did not stop within 20 s of SIGTERM:\n" + p.communicate()[0])
     assert p.returncode == 130, out
     assert time.monotonic() - t0 < 25  # the 30 s builds were stopped, not waited for
-    assert "SIGTERM: stopping the running builds" in out and "3 pending" in out
+    assert "SIGTERM: stopping the running builds" in out
     assert not [f for _, _, fs in os.walk(in_tmp / "runs") for f in fs if f.endswith(".lock")]
+    # the runner's table and `make status` say the lines were stopped (they said "pending")
+    assert "3 stopped" in out, out
+    st = subprocess.run([PY, "-m", "yade_scripts.orchestration.campaign", "status", TINY], cwd=in_tmp, env=env,
+                        capture_output=True, text=True, timeout=60)
+    assert st.returncode == 0 and "line   3  stopped" in st.stdout and "3 stopped" in st.stdout, st.stdout
+    assert C.STOPPED_BY_RUNNER in st.stdout
     env["FAKE_SECONDS"] = "0.1"
     r = subprocess.run([PY, "-m", "yade_scripts.orchestration.runner", "table", TINY, "--jobs", "2", "--make", fake_make],
                        cwd=in_tmp, env=env, capture_output=True, text=True, timeout=60)
@@ -568,7 +650,7 @@ def test_cluster_task_stopped_by_sigterm_says_so_and_resumes(fake_make, in_tmp):
     p.send_signal(signal.SIGTERM)  # what SLURM sends before the time limit (--signal=B:TERM@120)
     out = p.communicate(timeout=20)[0]
     assert p.returncode == 1, out
-    assert C.line_state(camp.lines[4]) == ("failed", f"{R.STOPPED} (log {camp.lines[4].node.log})")
+    assert C.line_state(camp.lines[4]) == ("stopped", f"{R.STOPPED} (log {camp.lines[4].node.log})")
     env["FAKE_SECONDS"] = "0.1"
     assert subprocess.run(cmd, cwd=in_tmp, env=env, capture_output=True).returncode == 0
     assert C.line_state(camp.lines[4])[0] == "done"

@@ -193,6 +193,30 @@ def check_preparation(preparation, prep=PREPS[0], boundary=BOUNDARIES[0]):
     return preparation
 
 
+def check_root(root):
+    """``root`` (``RUNS=``) if run products can be written under it (made if missing).
+
+    Raises
+    ------
+    yade_scripts.core.errors.ParameterError
+        Naming ``RUNS``: empty, not a folder, or not writable (a read-only file system, no
+        permission), before any work.
+    """
+    import tempfile
+    from yade_scripts.core.errors import ParameterError
+    if not str(root).strip():
+        raise ParameterError(f"RUNS is empty: it is the output root of every run product; allowed: a folder you "
+                             f"can write (default {DEFAULT_ROOT})")
+    try:
+        os.makedirs(root, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=root, prefix=".write-test-"):
+            pass
+    except OSError as e:
+        raise ParameterError(f"RUNS={root}: cannot write there ({e.strerror or e}); RUNS is the output root of every "
+                             f"run product; allowed: a folder you can write (default {DEFAULT_ROOT})") from None
+    return root
+
+
 def make_vars(run, P, I):
     """The Makefile's path variables for ``run`` at ``P`` [Pa], ``I`` (name → path)."""
     triax = run.triaxial(P, I)

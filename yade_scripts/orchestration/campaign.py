@@ -18,8 +18,10 @@ share a prepared state agree on every parameter of it (a user's packing file ign
 The table runner (:mod:`yade_scripts.orchestration.runner`: ``make batch``, ``make paper``,
 ``make study``, a SLURM task) builds the nodes; this module says what each node is and what
 state it is in: done, running (its lock is held), failed (a ``.failed`` record beside it, with
-reason, exit status and log) or pending. Finished products are never rebuilt; a half-written
-one is only ever a ``.part`` file, which nothing here trusts.
+reason, exit status and log), stopped (by a signal, at its checkpoint: a rerun resumes it) or
+pending. A finished product is kept only while it is its input's (:meth:`Node.done`: a product
+whose recorded input changed is out of date, as make finds it, and is rebuilt); a
+half-written one is only ever a ``.part`` file, which nothing here trusts.
 
 Usage::
 
@@ -39,6 +41,7 @@ from yade_scripts.core import layout
 from yade_scripts.scene import params as PRM
 from yade_scripts.orchestration import table as T
 from yade_scripts.orchestration.lock import lock_holder
+from yade_scripts.stages import provenance
 
 #: prepared-state columns of a table (with the Makefile variable each one sets)
 STATE_COLUMNS = {"packing": "PACKING", "N": "N", "seed": "SEED", "model": "MODEL",
@@ -46,6 +49,11 @@ STATE_COLUMNS = {"packing": "PACKING", "N": "N", "seed": "SEED", "model": "MODEL
 #: defaults of ``*`` cells and missing columns (P in Pa)
 DEFAULTS = layout.DEFAULTS
 KINDS = ("packing", "settled", "compressed", "triaxial")
+#: the reason recorded for a cluster task's build stopped by SIGTERM (its time limit, scancel)
+STOPPED = ("stopped by SIGTERM (the task's time limit, or scancel) at its last checkpoint; "
+           "submit again to resume it")
+#: the reason recorded for a build a table runner stopped (Ctrl-C, SIGTERM)
+STOPPED_BY_RUNNER = "stopped by the runner (SIGINT or SIGTERM) at its last checkpoint; rerun to resume it"
 
 
 class CampaignError(ValueError):
@@ -94,8 +102,19 @@ class Node:
         return self.stem + ".failed"
 
     def done(self):
-        """True if the product exists (products appear only when whole: ``.part`` then rename)."""
-        return os.path.exists(self.product)
+        """True if the product exists (products appear only when whole: ``.part`` then rename)
+        and is still its input's (:meth:`stale`): a product whose input changed is not done,
+        as make, which finds its prerequisite newer, rebuilds it."""
+        return os.path.exists(self.product) and self.stale() is None
+
+    def stale(self):
+        """Why the existing product is out of date (its recorded input changed), or None."""
+        return provenance.stale(self.product) if os.path.exists(self.product) else None
+
+    @property
+    def checkpoint(self):
+        """The stage's resume checkpoint beside the product (a stopped build left it)."""
+        return self.product + ".ckpt.yade.gz"
 
 
 @dataclass
@@ -211,6 +230,14 @@ def load(table, lines=None, root=None, lines_var="LINES"):
     return graph.campaign()
 
 
+def check_root(root=None):
+    """The output root (``RUNS``, default ``runs``) writable, else :class:`CampaignError` naming RUNS."""
+    try:
+        return layout.check_root(root or os.environ.get("RUNS") or layout.DEFAULT_ROOT)
+    except PRM.ParameterError as e:
+        raise CampaignError(str(e)) from None
+
+
 def _read_table(table, lines, lines_var):
     """The parsed ``table`` and its selected line numbers, every row checked (:func:`load`)."""
     if not os.path.isfile(str(table)):
@@ -305,11 +332,12 @@ class _Graph:
         return self.camp
 
 
-def record_failure(node, reason, returncode, seconds=None, log=None):
-    """Write ``node``'s ``.failed`` record (``log``: the log that says why, default its own)."""
+def record_failure(node, reason, returncode, seconds=None, log=None, stopped=False):
+    """Write ``node``'s ``.failed`` record (``log``: the log that says why, default its own;
+    ``stopped``: the build was stopped by a signal and resumes, :func:`node_state` says "stopped")."""
     rec = {"product": node.product, "reason": reason, "returncode": returncode, "log": log or node.log,
            "host": socket.gethostname(), "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
-           "seconds": seconds}
+           "seconds": seconds, "stopped": bool(stopped)}
     os.makedirs(os.path.dirname(node.failed_record) or ".", exist_ok=True)
     tmp = node.failed_record + ".part"
     with open(tmp, "w") as fh:
@@ -355,22 +383,31 @@ def live_progress(part):
 
 
 def node_state(node):
-    """``(state, detail)`` of a node: done | running | failed | pending."""
+    """``(state, detail)`` of a node: done | running | failed | stopped | pending.
+
+    Stopped: its build was stopped by a signal (its record says so) or left its resume
+    checkpoint without a failure record (a ``make`` stopped by hand, a kill): a rerun resumes it.
+    """
     if node.done():
         return "done", ""
     holder = lock_holder(node.product)
     if holder:
         return "running", holder
     rec = failure(node)
+    if rec and rec.get("stopped"):
+        return "stopped", f"{rec['reason']} (log {rec['log']})"
     if rec:
         return "failed", f"{rec['reason']} (log {rec['log']})"
-    return "pending", ""
+    if os.path.exists(node.checkpoint):
+        return "stopped", f"at its checkpoint {node.checkpoint}; rerun to resume it"
+    why = node.stale()
+    return "pending", (f"out of date: {why}" if why else "")
 
 
 def line_state(line):
     """``(state, text)`` of a table line for ``make status`` and the runners' final table.
 
-    State is one of ``done``, ``plateau not reached``, ``running``, ``failed``, ``pending``.
+    State is one of ``done``, ``plateau not reached``, ``running``, ``failed``, ``stopped``, ``pending``.
     """
     node = line.node
     st, detail = node_state(node)
@@ -399,8 +436,8 @@ def _prep_detail(line, camp):
         if st == "running":
             return "pending", f"waiting for {n.kind} {n.product} (being built by {detail})"
     for n, st, detail in sts:
-        if st == "failed":
-            return "failed", f"{n.kind} {n.product} failed: {detail}"
+        if st in ("failed", "stopped"):
+            return st, f"{n.kind} {n.product} {st}: {detail}"
     for n, st, detail in sts:
         if st == "pending":
             return "pending", f"needs {n.kind} {n.product}"
@@ -413,7 +450,8 @@ def states(camp):
     for ln, line in camp.lines.items():
         st, text = line_state(line)
         if st == "pending":
-            st, text = _prep_detail(line, camp)
+            st, upstream = _prep_detail(line, camp)
+            text = upstream or text
         out[ln] = (st, text)
     return out
 

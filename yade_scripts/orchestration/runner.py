@@ -12,7 +12,8 @@ Usage::
 A node (packing, settled, compressed state, or a line's triaxial run; the graph is
 :mod:`yade_scripts.orchestration.campaign`'s) is built by :func:`build`: under a lock file
 beside the product (:mod:`yade_scripts.orchestration.lock`), so that no two builders ever
-write one product, and only if the product does not exist; its ``make`` output goes to a log
+write one product, and only if the product does not exist or is out of date (its recorded
+input changed: :meth:`~yade_scripts.orchestration.campaign.Node.done`); its ``make`` output goes to a log
 beside the product, and a failure leaves a ``.failed`` record there. :func:`run` walks the
 graph ``jobs`` builds at a time: a node starts as soon as every node it reads is whole, so
 each prepared state is built once and the lines that shear it then run concurrently; a failed
@@ -39,6 +40,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from yade_scripts.orchestration import campaign as C
 from yade_scripts.orchestration import slurm
 from yade_scripts.orchestration.lock import LockBusy, ProductLock, lock_holder
+from yade_scripts.stages import provenance
 
 #: environment variable naming the product whose lock the parent build holds (:func:`locked`)
 HELD_ENV = "CAMPAIGN_HELD_LOCK"
@@ -248,21 +250,23 @@ def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
     Returns
     -------
     str
-        ``"skipped"`` (it existed), ``"done"``, ``"busy"``, ``"stopped"`` or ``"failed"``.
+        ``"skipped"`` (it existed, of the current input), ``"done"``, ``"busy"``, ``"stopped"`` or ``"failed"``.
     """
     if node.done():
         return "skipped"
     missing = [d.product for d in node.deps if not d.done()]
     if missing:
-        C.record_failure(node, f"needs {', '.join(missing)}, which is missing (its build failed?)", None)
+        C.record_failure(node, f"needs {', '.join(missing)}, which is missing or out of date (its build failed?)",
+                         None)
         return "failed"
     os.makedirs(os.path.dirname(node.product) or ".", exist_ok=True)
     try:
         with ProductLock(node.product, wait=wait):
-            if node.done():  # built by whoever held the lock before us
+            if node.done():  # built by whoever held the lock before us, from the current input
                 return "skipped"
             if stopping is not None and stopping.is_set():
                 return "stopped"
+            _drop_stale(node, log)
             if os.path.exists(node.failed_record):
                 os.remove(node.failed_record)
             cmd = [make, "--no-print-directory"] + node.make_args
@@ -273,13 +277,25 @@ def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
             if rc == 0 and node.done():
                 return "done"
             if stopping is not None and stopping.is_set():
-                return "stopped"  # interrupted on purpose: its checkpoint and .part resume it
+                # interrupted on purpose: its checkpoint and .part resume it (make status: stopped)
+                C.record_failure(node, C.STOPPED_BY_RUNNER, rc, secs, stopped=True)
+                return "stopped"
             why = _reason(node.log, rc) if rc else f"make succeeded but {node.product} is missing"
             C.record_failure(node, why, rc, secs)
             return "failed"
     except LockBusy as e:
         log(f"campaign: {node.product}: {e}")
         return "busy"
+
+
+def _drop_stale(node, log):
+    """Remove ``node``'s product if its input changed since it was built (saying why): the
+    ``make`` that rebuilds it is told (``-o``) that its dependencies are whole, so it would
+    otherwise take the old product as up to date."""
+    why = node.stale()
+    if why:
+        log(f"campaign: {node.kind} {node.product} is out of date: {why}; rebuilding it")
+        os.remove(node.product)
 
 
 def _run_make(node, cmd, procs, stopping):
@@ -305,15 +321,15 @@ def _run_make(node, cmd, procs, stopping):
                 procs.discard(p)
 
 
-STOPPED = ("stopped by SIGTERM (the task's time limit, or scancel) at its last checkpoint; "
-           "submit again to resume it")
+#: the record of a cluster task's build stopped by SIGTERM (``make status``: stopped)
+STOPPED = C.STOPPED
 
 
 def _task_build(node, make, wait, log, task):
     """:func:`build` inside a cluster task; a build stopped by SIGTERM leaves a record saying so."""
     r = build(node, make, wait=wait, log=log, **(task or {}))
     if r == "stopped":
-        C.record_failure(node, STOPPED, None)
+        C.record_failure(node, STOPPED, None, stopped=True)
         return "failed"
     return r
 
@@ -332,7 +348,7 @@ def run_line(camp, ln, make="make", log=print, task=None):
         if n.done():
             continue
         rec = C.failure(n)
-        if rec and not lock_holder(n.product):
+        if rec and not rec.get("stopped") and not lock_holder(n.product):   # a stopped build resumes
             log(f"campaign: line {ln}: its {n.kind} {n.product} failed: {rec['reason']} (log {rec['log']})")
             C.record_failure(line.node, f"{n.kind} {n.product} failed: {rec['reason']}", None, log=rec["log"])
             return 1
@@ -374,29 +390,74 @@ def locked(product, cmd, log=None):
 
     The Makefile's stage recipes run through this (``python -m yade_scripts.orchestration.runner locked
     $@ -- ...``), so a ``make triaxial`` typed by hand and a campaign never build one product
-    at once: the second waits, saying for whom, and if the product is whole when its turn
-    comes, it is kept and nothing runs. A :func:`build` holds the lock itself and names the
+    at once: the second waits, saying for whom. make runs a recipe only for a product it found
+    missing or out of date, so ``cmd`` runs unless the product was built *while this one
+    waited* (by the runner that held the lock) and is of the current input
+    (:func:`yade_scripts.stages.provenance.stale`); a product that was there before the wait is
+    rebuilt, and the message says why. A :func:`build` holds the lock itself and names the
     product in ``$CAMPAIGN_HELD_LOCK`` for the ``make`` it starts; then ``cmd`` runs directly.
     ``cmd`` itself always runs with ``$CAMPAIGN_HELD_LOCK`` naming ``product``: whoever checks
-    the lock below it knows that its parent holds it.
+    the lock below it knows that its parent holds it. A stage killed by a signal gives 128 + its
+    number (make's convention), and a lock that cannot be written an error naming ``RUNS``.
     """
     if os.environ.get(HELD_ENV) == os.path.abspath(product):
-        return subprocess.call(cmd)
-    kw = {"log": log} if log else {}
-    with ProductLock(product, wait=True, **kw):
-        if os.path.exists(product):
-            print(f"campaign: {product} was built by another runner while this one waited; kept",
-                  file=sys.stderr, flush=True)
+        return _status(subprocess.call(cmd))
+    lock = ProductLock(product, wait=True, **({"log": log} if log else {}))
+    before = _fingerprint(product)
+    try:
+        lock.acquire()
+    except OSError as e:
+        root = os.environ.get("RUNS") or "runs"
+        print(f"runner: cannot write the lock of {product} ({e.strerror or e}): RUNS={root}, the output root of "
+              f"every run product, must be a folder you can write (give RUNS=<a writable folder>)",
+              file=sys.stderr, flush=True)
+        return 2
+    try:
+        if not _rebuild(product, before):
             return 0
         child = subprocess.Popen(cmd, env={**os.environ, HELD_ENV: os.path.abspath(product)})
         # Ctrl-C or a runner stopping its builds signals the whole process group: the stage
         # gets it and checkpoints; we hold the lock until it has exited
         old = {sg: signal.signal(sg, signal.SIG_IGN) for sg in (signal.SIGINT, signal.SIGTERM)}
         try:
-            return child.wait()
+            return _status(child.wait())
         finally:
             for sg, h in old.items():
                 signal.signal(sg, h)
+    finally:
+        lock.release()
+
+
+def _fingerprint(product):
+    """``(inode, size, mtime)`` of ``product``, or None if there is none (what changed while waiting)."""
+    try:
+        st = os.stat(product)
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def _rebuild(product, before):
+    """Whether :func:`locked` must build ``product`` now that it holds the lock, the reason said."""
+    if _fingerprint(product) is None:
+        return True
+    why = provenance.stale(product)
+    if _fingerprint(product) != before:
+        if why is None:
+            print(f"campaign: {product} was built by another runner while this one waited, from the current "
+                  f"input; kept", file=sys.stderr, flush=True)
+            return False
+        print(f"campaign: {product} was built by another runner while this one waited, but {why}; rebuilding it",
+              file=sys.stderr, flush=True)
+        return True
+    print(f"campaign: {product} is out of date ({why or 'make found a prerequisite newer than it'}); rebuilding it",
+          file=sys.stderr, flush=True)
+    return True
+
+
+def _status(rc):
+    """A child's exit status as a shell gives it: 128 + the signal that killed it (not Python's −n)."""
+    return 128 - rc if rc < 0 else rc
 
 
 def print_plan(camp, make="make"):
@@ -413,6 +474,7 @@ def run_table(table, jobs="1", lines=None, dry_run=False, make="make"):
     try:
         jobs = validate_jobs(jobs)
         camp = C.load(table, lines)
+        C.check_root()
     except C.CampaignError as e:
         print(f"runner: {e}", file=sys.stderr)
         print("runner: nothing was run", file=sys.stderr)
@@ -441,6 +503,7 @@ def run_one(what, table=None, line=None, make="make"):
         if line is None:
             raise C.CampaignError(f"{what}: a table LINE is needed")
         camp = C.load(table, str(line), lines_var="YADE_BATCH")
+        C.check_root()
     except C.CampaignError as e:
         print(f"runner: {e}", file=sys.stderr)
         return 2

@@ -416,9 +416,13 @@ def main(argv=None):
     ap.add_argument("--seed", required=True)
     ap.add_argument("--model", required=True)
     ap.add_argument("--I", required=True)
+    ap.add_argument("--runs", help="RUNS: the output root, checked writable")
     a = ap.parse_args(argv)
     try:
         validate_make(a.P_kPa, a.N, a.packing, a.seed, a.model, a.I)
+        if a.runs is not None:
+            from yade_scripts.core.layout import check_root
+            check_root(a.runs)
     except ParameterError as e:
         print(f"make: bad parameter: {e}", file=sys.stderr)
         return 2

@@ -6,7 +6,9 @@ its phases on this skeleton. The skeleton owns what they share:
 * **identity and resume** — a stage's checkpoint records the identity of its inputs (the
   SHA-256 of the input scene, the configuration, the code version); an interrupted stage
   resumes only from a checkpoint of the same identity, else it says what changed and
-  starts fresh. A resumed product says so (``/summary`` ``resumed_at_steps``).
+  starts fresh. A resumed product says so (``/summary`` ``resumed_at_steps``), and so does
+  every product built on it (``/summary`` ``upstream_resumed``,
+  :mod:`yade_scripts.stages.provenance`).
 * **the loop** (:class:`Runner`) — ``O.run(n, True)`` costs up to 40 ms per call in YADE
   2023.02a (its wait polls every 40 ms), so no phase runs in short chunks: the simulation
   runs in YADE's thread (``O.run()``) and one :class:`PyRunner` calls :func:`hook` every
@@ -21,16 +23,15 @@ its phases on this skeleton. The skeleton owns what they share:
 * **checkpoints** — written by the main thread while the loop is paused at a step
   boundary (``O.save`` to a temporary name, then ``os.replace``), after a flush of the
   product, so the ``.part`` holds every record up to the checkpoint's step. SIGINT and
-  SIGTERM checkpoint first, then stop.
+  SIGTERM, whenever they arrive in the stage's life, checkpoint first, then stop with exit
+  status 130 (:mod:`yade_scripts.stages.signals`).
 """
 from __future__ import annotations
 
-import glob
 import hashlib
 import json
 import math
 import os
-import signal
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -42,6 +43,11 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from yade_scripts.core.errors import ParameterError  # noqa: E402
 from yade_scripts.core.verbosity import verbose  # noqa: E402
+from yade_scripts.stages import signals  # noqa: E402
+# re-exported: the stages import them from here
+from yade_scripts.stages.provenance import (CARRIED_PARAMETERS, WHAT_CHANGED, code_version,  # noqa: E402,F401
+                                            file_sha256, input_file_entry, input_parameters, upstream_resumed)
+from yade_scripts.stages.signals import Interrupted  # noqa: E402
 
 #: the phase the PyRunner hook calls (one stage runs at a time in a process)
 _ACTIVE = None
@@ -53,16 +59,11 @@ HOOK_COMMAND = "import yade_scripts.stages.skeleton as _lab_stage; _lab_stage.ho
 TAG_PHASE, TAG_META, TAG_REASONS, TAG_IDENTITY = "lab_phase", "lab_meta", "lab_reasons", "lab_identity"
 #: configuration fields that name outputs, not what is computed (not part of the identity)
 OUTPUTS = ("out", "summary_json", "confined_checkpoint")
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 class Instability(RuntimeError):
     """The simulation diverged (energy, unbalanced force, pressure or time step); the
     message carries the numbers."""
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT/SIGTERM: the stage checkpointed and stopped; rerun to resume."""
 
 
 @dataclass(frozen=True)
@@ -177,9 +178,6 @@ class Runner:
         save_atomic(self.O, self.checkpoint_path)
         self.last_checkpoint = time.time()
 
-    def _on_signal(self, signum, frame):
-        raise Interrupted(f"signal {signum}")
-
     def run(self, phase):
         """Run ``phase`` until its ``stop_reason`` is set; re-raise its errors.
 
@@ -195,24 +193,24 @@ class Runner:
         O.tags[TAG_PHASE] = phase.name
         _ACTIVE = phase
         self.phase_start_iter, self.phase_start_wall = O.iter, time.time()
-        old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-        for s in old:
-            signal.signal(s, self._on_signal)
         try:
-            return self._loop(phase)
-        except Interrupted:
+            with signals.in_loop():
+                return self._loop(phase)
+        except Interrupted as e:
             O.pause()
             while O.running:
                 time.sleep(0.01)
             self.save_checkpoint(phase.name)
-            if not self.control.quiet:
-                print(f"[{self.stage}] interrupted at step {O.iter}: checkpoint {self.checkpoint_path}; "
-                      f"rerun to resume", file=sys.stderr, flush=True)
-            raise
+            self.say_interrupted(e)
+            raise signals.reported(e)
         finally:
             _ACTIVE = None
-            for s, h in old.items():
-                signal.signal(s, h)
+
+    def say_interrupted(self, why, where=""):
+        """The message of a stop by a signal at a checkpoint: where, and how to go on."""
+        if not self.control.quiet:
+            print(f"[{self.stage}] interrupted ({why}) at step {self.O.iter}{where}: checkpoint "
+                  f"{self.checkpoint_path}; rerun to resume", file=sys.stderr, flush=True)
 
     def _loop(self, phase):
         O = self.O
@@ -342,7 +340,17 @@ class Stage:
 
     # -- the skeleton ---------------------------------------------------------------------------
     def run(self):
-        """Run the stage to its product; return the ``/summary`` written."""
+        """Run the stage to its product; return the ``/summary`` written.
+
+        SIGINT and SIGTERM stop it cleanly wherever they arrive (:mod:`yade_scripts.stages.signals`):
+        :class:`Interrupted` after a checkpoint, if one can be written.
+        """
+        with signals.whole_life():
+            return self._run()
+
+    def _run(self):
+        if signals.pending():
+            raise Interrupted(signals.pending())   # nothing done yet: nothing to resume
         from yade_scripts.core.yadeenv import import_yade
         O = self.O = import_yade().O
         wall0 = time.time()
@@ -359,19 +367,40 @@ class Stage:
         current = O.tags[TAG_PHASE]
         todo = list(self.phases[self.phases.index(current):]) if current in self.phases else []
         for k, name in enumerate(todo):
+            self._stop_if_signalled(runner, name)
             reasons[name] = runner.run(self.phase(name))
             tag_json(O, TAG_REASONS, reasons)
             self.detail(f"{name}: {reasons[name]}")
             self.between(name, reasons[name])
             if k + 1 < len(todo):
                 runner.save_checkpoint(todo[k + 1])
+        self._stop_if_signalled(runner, None)
         summary = self.summary(reasons)
         summary["resumed_at_steps"] = list(self.meta.get("resumed_at_steps", []))
+        summary["upstream_resumed"] = upstream_resumed(self.input_path())
         summary["wall_seconds_last_run"] = time.time() - wall0
         self.writer.summary(**{k: v for k, v in summary.items() if v is not None})
         self.finish(summary)
+        if signals.pending():
+            self.log(f"{signals.pending()} arrived while the product was being finished; it is whole: {self.out}")
         self.log(self.report(summary))
         return summary
+
+    def _stop_if_signalled(self, runner, name):
+        """At a safe point, a signal that arrived outside a phase's loop stops the stage: before
+        phase ``name`` after a checkpoint there; before the summary (``name`` None) at the last one."""
+        why = signals.pending()
+        if why is None:
+            return
+        if name is not None:
+            runner.save_checkpoint(name)
+            runner.say_interrupted(why, f" before its phase {name}")
+        elif os.path.exists(self.ckpt):
+            self.log(f"interrupted ({why}) at step {self.O.iter}, after its last phase: rerun to resume from its "
+                     f"last checkpoint {self.ckpt}")
+        else:
+            self.log(f"interrupted ({why}) at step {self.O.iter}, before its first checkpoint; rerun to start over")
+        raise signals.reported(Interrupted(why))
 
     def finish(self, summary):
         """Rename the product to its final name and drop the resume checkpoint."""
@@ -382,7 +411,7 @@ class Stage:
     def _fresh(self, O, ident):
         from postprocess.contract.writer import RunWriter
         prm = self.load(O)
-        prm.update(ident)
+        prm.update(ident, input_file=input_file_entry(self.input_path(), self.out))
         self.meta.setdefault("iter0", int(O.iter))
         self.writer = RunWriter(self.out, kind=self.kind, parameters=prm, n_particles=prm.get("n_particles"))
         tag_json(O, TAG_IDENTITY, ident)
@@ -423,11 +452,6 @@ class Stage:
                 os.remove(p)
         O.reset()
         return False
-
-
-#: what a differing identity entry means, for the message
-WHAT_CHANGED = {"input_sha256": "the input changed", "config_sha256": "the parameters changed",
-                "code_version": "the code changed"}
 
 
 # ------------------------------------------------------------------------------------------
@@ -506,32 +530,6 @@ def tag_json(O, key, value=None):
     return value
 
 
-def file_sha256(path):
-    """SHA-256 of a file's bytes (hex)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def code_version():
-    """SHA-256 (16 hex digits) of the code that shapes a stage's result: every module of
-    ``yade_scripts/`` (orchestration aside) and of ``postprocess/`` (figures aside).
-    Conservative: any edit there makes an interrupted stage start fresh instead of resuming."""
-    h = hashlib.sha256()
-    skip = (os.path.join("yade_scripts", "orchestration"), os.path.join("postprocess", "figures"))
-    paths = [p for pkg in ("yade_scripts", "postprocess")
-             for p in glob.glob(os.path.join(REPO, pkg, "**", "*.py"), recursive=True)]
-    for path in sorted(os.path.relpath(p, REPO) for p in paths):
-        if path.startswith(skip):
-            continue
-        h.update(path.encode())
-        with open(os.path.join(REPO, path), "rb") as fh:
-            h.update(fh.read())
-    return h.hexdigest()[:16]
-
-
 #: exit statuses of the stage commands
 EXIT_BAD_PARAMETER, EXIT_UNSTABLE, EXIT_IO, EXIT_INTERRUPTED = 2, 3, 4, 130
 
@@ -539,12 +537,14 @@ EXIT_BAD_PARAMETER, EXIT_UNSTABLE, EXIT_IO, EXIT_INTERRUPTED = 2, 3, 4, 130
 def exit_status(name, run):
     """Call ``run()`` and turn the stages' errors into one message and an exit status:
     2 bad parameter, 3 unstable (diagnosis printed), 4 the files (a full disk, a file another
-    process holds), 130 interrupted (checkpointed)."""
+    process holds), 130 interrupted by SIGINT or SIGTERM (checkpointed if it could be, whenever the
+    signal arrived: :mod:`yade_scripts.stages.signals`)."""
     from postprocess.contract.atomic import DiskSpaceError
     from postprocess.contract.h5md import FileBusyError
     from postprocess.contract.writer import WriteError
     try:
-        run()
+        with signals.whole_life():
+            run()
     except ParameterError as e:
         print(f"{name}: {e}", file=sys.stderr)
         return EXIT_BAD_PARAMETER
@@ -554,8 +554,11 @@ def exit_status(name, run):
     except (WriteError, DiskSpaceError, FileBusyError) as e:
         print(f"{name}: {e}", file=sys.stderr)
         return EXIT_IO
-    except Interrupted:
-        return EXIT_INTERRUPTED  # checkpointed; the message is printed
+    except Interrupted as e:
+        if not e.reported:
+            print(f"{name}: interrupted ({e}); rerun to resume from its last checkpoint, if it wrote one, "
+                  f"else to start over", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 
@@ -566,18 +569,3 @@ def input_checkpoint(path):
     if path.endswith(".h5"):
         return path[:-3] + ".yade.gz"
     raise ParameterError(f"{path!r}: expected a product .h5 or a checkpoint .yade.gz")
-
-
-#: the parameters a product hands on to the next stage's product (provenance of the sweep)
-CARRIED_PARAMETERS = ("packing", "N", "seed", "packing_file", "packing_hash", "compaction_end")
-
-
-def input_parameters(path, extra=()):
-    """``/parameters`` of the input product (packing, N, seed, ...) if it exists, else {}."""
-    h5 = path if path.endswith(".h5") else path[: -len(".yade.gz")] + ".h5"
-    if not os.path.exists(h5):
-        return {}
-    from postprocess.contract.h5md import Product
-    with Product(h5) as p:
-        prm = p.parameters
-    return {k: prm[k] for k in CARRIED_PARAMETERS + tuple(extra) if k in prm}
