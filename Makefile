@@ -26,11 +26,11 @@ Q := $(if $(filter-out 0,$(VERBOSE)),,@)
 ##   SEED     random seed of the packing generator                        (default 1)
 ##   MODEL    contact model: hertz (Hertz-Mindlin) | linear (spring-dashpot)   (default hertz)
 ##            (linear ends its compression under a stress servo: docs/dem.md)
-##   I        target inertial number of the shear stage                   (default 1e-3; 1e-5 for
-##            a crystal of `make crystal`, which peaks within ε_q ≈ 5e-4: docs/dem.md)
+##   I        target inertial number of the shear stage                   (default 1e-3; give I=1e-5
+##            for a crystal of `make crystal`, which peaks within ε_q ≈ 5e-4: docs/dem.md)
 ##   MAX_STRAIN, RECORD_STRAIN  deviatoric strain at which the shear stops without a plateau, and
-##            between two records (default: the stage's, 0.3 and 1e-3; 0.02 and 2.5e-4 for a
-##            crystal, which softens after its peak and has no plateau: docs/dem.md)
+##            between two records (default: the stage's, 0.3 and 1e-3; a run that has peaked and
+##            keeps softening without a plateau stops earlier, saying so: docs/dem.md)
 ##   PREP     settle+compress (settle, compress, then confine and shear) | none (a PACKING=path.h5
 ##            confined and sheared as it is, checked first: docs/dem.md)   (default settle+compress)
 ##   PREPARATION  handover (the load hand-over to 200 kPa, compressed.h5) | dense (the hand-over, then
@@ -48,10 +48,9 @@ N       ?= 2000
 PACKING ?= aniso
 SEED    ?= 1
 MODEL   ?= hertz
-CRYSTAL_PACKING := $(findstring crystal-,$(notdir $(PACKING)))
-I       ?= $(if $(CRYSTAL_PACKING),1e-5,1e-3)
-MAX_STRAIN    ?= $(if $(CRYSTAL_PACKING),0.02)
-RECORD_STRAIN ?= $(if $(CRYSTAL_PACKING),2.5e-4)
+I       ?= 1e-3
+MAX_STRAIN    ?=
+RECORD_STRAIN ?=
 PREP      ?= settle+compress
 PREPARATION ?= handover
 ROTATIONS ?= free
@@ -79,15 +78,8 @@ PAPER_TABLE ?= yade_scripts/tables/campaign.table
 # packing keyed by its content); RUNS is the output root.
 ##   RUNS     output root of every run product                            (default runs)
 RUNS ?= runs
-# a crystal named PACKING=$(RUNS)/packings/crystal-<lattice>-c<cells>.h5 is made first if missing:
-# layout keys a user packing's run folder by its content
-ifneq ($(and $(filter $(RUNS)/packings/crystal-%.h5,$(PACKING)),$(if $(wildcard $(PACKING)),,missing)),)
-$(info make: making $(PACKING) first)
-$(if $(shell mkdir -p $(dir $(PACKING)) && PYTHONPATH=$(CURDIR) /usr/bin/python3 -m yade_scripts.packing.crystal \
-  --lattice $(word 1,$(subst -c, ,$(patsubst crystal-%.h5,%,$(notdir $(PACKING))))) \
-  --cells $(word 2,$(subst -c, ,$(patsubst crystal-%.h5,%,$(notdir $(PACKING))))) --out $(PACKING) >&2 \
-  && echo ok),,$(error PACKING=$(PACKING): could not make the crystal (name: crystal-<fcc|bcc|sc>-c<cells>.h5)))
-endif
+# the recipes' tools (the runner's lock, the table runner) name it in their messages
+export RUNS
 LAYOUT := $(shell /usr/bin/python3 -m yade_scripts.core.layout make-vars --packing "$(PACKING)" --N "$(N)" \
   --seed "$(SEED)" --model "$(MODEL)" --P-kPa "$(P)" --I "$(I)" --root "$(RUNS)" --boundary "$(BOUNDARY)" --prep "$(PREP)" \
   --rotations "$(ROTATIONS)" --preparation "$(PREPARATION)" 2>/dev/null)
@@ -194,10 +186,11 @@ CRYSTAL := $(RUNS)/packings/crystal-$(LATTICE)-c$(CELLS).h5
 
 crystal: $(CRYSTAL) ## cubic crystal packing product (LATTICE, CELLS) -> runs/packings/crystal-<LATTICE>-c<CELLS>.h5
 
-# crystal-<lattice>-c<cells>.h5: the name says what to make
-$(RUNS)/packings/crystal-%.h5: yade_scripts/packing/crystal.py $(PACK_SRC) | $(SETUP)
+# LATTICE and CELLS say what to make (and name the file); nothing is read back from a file's name:
+# a crystal is sheared as any packing, PACKING=<its path> PREP=none (give I=1e-5: docs/dem.md)
+$(CRYSTAL): yade_scripts/packing/crystal.py $(PACK_SRC) | $(SETUP)
 	@mkdir -p $(@D)
-	$(Q)$(LOCKED) $(PY) -m yade_scripts.packing.crystal --lattice $(word 1,$(subst -c, ,$*)) --cells $(word 2,$(subst -c, ,$*)) --out $@
+	$(Q)$(LOCKED) $(PY) -m yade_scripts.packing.crystal --lattice $(LATTICE) --cells $(CELLS) --out $@
 
 check-packing: | $(SETUP) ## check PACKING=path.h5 for a test as it is (box, φ, overlaps, walls)
 	@$(PY) -m yade_scripts.packing.check "$(PACKING)" --periodic $(PERIODIC)
@@ -262,9 +255,9 @@ $(TRIAX).png: $(TRIAX).h5 postprocess/figures/fig_run.py
 .PHONY: check-params
 # the first prerequisite of settle, compress and triaxial: make builds prerequisites in order,
 # so a bad value stops make before it looks for a rule (serial make; -j may race it)
-check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I before any stage runs
+check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I and RUNS (writable) before any stage runs
 	@$(PY) -m yade_scripts.scene.params --P-kPa "$(P)" --N "$(N)" --packing "$(PACKING)" --seed "$(SEED)" \
-	  --model "$(MODEL)" --I "$(I)"
+	  --model "$(MODEL)" --I "$(I)" --runs "$(RUNS)"
 
 triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point and the peak
 	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5
@@ -286,22 +279,29 @@ threads-bench: | $(SETUP) ## ms per DEM step against N (2000, 4000, 8000) with 1
 LINES   ?=
 LOCI    := results/loci.h5
 FIGDIR  := figures
-##   FIG_TABLES  folder of the tables Figs. 5-8 and the DEM-vs-EMT figure are drawn from, and of
-##            those figures (committed together)                         (default docs/figures)
-FIG_TABLES ?= docs/figures
+##   FIG_TABLES  folder `make loci` writes the tables Figs. 5-8 and the DEM-vs-EMT figure are drawn
+##            from, and `make figures` draws them in (default results/figures: a run never rewrites
+##            the paper's committed tables); the paper's: FIG_TABLES=docs/figures, which
+##            `make paper-tables` refreshes from the runs                (default results/figures)
+FIG_TABLES ?= results/figures
 TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_dem_vs_emt
 FIG_COMMON    := postprocess/figures/style.py postprocess/figures/cli.py postprocess/figures/all.py
 LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
 
-.PHONY: loci figures paper batch plateau-bench
-loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES
+.PHONY: loci paper-tables figures paper batch plateau-bench
+loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES (default results/figures)
+	@mkdir -p $(FIG_TABLES)
 	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI))
 	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
 	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
 
-figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8 and DEM-vs-EMT from the committed tables in FIG_TABLES (no run needed); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
+# the paper's committed tables (docs/figures), rewritten only when asked for by name
+paper-tables: FIG_TABLES = docs/figures
+paper-tables: loci ## make loci with FIG_TABLES=docs/figures: refresh the paper's committed figure tables from the runs under RUNS
+
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8 and DEM-vs-EMT from the tables in FIG_TABLES (the paper's committed ones, no run needed: FIG_TABLES=docs/figures); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)

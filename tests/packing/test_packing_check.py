@@ -218,3 +218,34 @@ def test_make_check_packing_refuses_with_the_number(tmp_path):
     assert r.returncode != 0 and "overlap by 0.002 D" in r.stderr, r.stderr
     r = _make("check-packing", f"PACKING={write(tmp_path / 'fcc.h5', *fcc())}")
     assert r.returncode == 0 and "accepted" in r.stdout, r.stderr
+
+
+def _faulty(tmp_path):
+    """The fcc block with a NaN radius (sphere 5), a negative one (sphere 7) and two spheres
+    overlapping by 0.8 D (100 pushed onto its neighbour)."""
+    c, r, lo, hi = fcc()
+    r[5], r[7] = np.nan, -1e-4
+    k = 100
+    d = np.linalg.norm(c - c[k], axis=1)
+    d[[k, 5, 7]] = np.inf
+    j = int(np.argmin(d))
+    c[k] += 0.8 * D * (c[j] - c[k]) / d[j]
+    return write(tmp_path / "faulty.h5", c, r, lo, hi), j
+
+
+def test_every_route_refuses_a_faulty_packing_before_any_yade_work(tmp_path):
+    """The default route (settle, then compress) started YADE on a NaN radius and died on
+    "expected 6 axis-aligned walls", gave a traceback on a negative one and settled two spheres
+    overlapping by 0.8 D without a word; now every route refuses, naming every fault at once."""
+    import os
+    p, j = _faulty(tmp_path)
+    runs = tmp_path / "runs"
+    for route in (["settle"], ["triaxial"], ["triaxial", "PREP=none"], ["compress", "BOUNDARY=periodic"]):
+        r = _make(*route, f"PACKING={p}", f"RUNS={runs}")
+        msg = r.stderr
+        assert r.returncode != 0 and "Traceback" not in msg, (route, msg[-2000:])
+        assert f"PACKING={p}" in msg and "faults of its spheres (every one, by kind)" in msg, (route, msg[-2000:])
+        assert "2 radii not finite or ≤ 0" in msg and "sphere 5 (nan m)" in msg and "sphere 7 (-0.0001 m)" in msg
+        assert f"spheres {min(100, j)} and {max(100, j)} overlap by 0.8 D" in msg, msg
+        left = [f for _, _, fs in os.walk(runs) for f in fs if f.endswith((".part", ".yade.gz"))]
+        assert not left, (route, left)        # no YADE work: nothing half-made

@@ -1,4 +1,10 @@
-"""Acceptance checks of a user's packing product, before any DEM step — pure, no YADE.
+"""Acceptance checks of a packing product, before any DEM step — pure, no YADE.
+
+**Every route** checks its packing's spheres first (:func:`check_spheres`, from the stages'
+configurations: the settling, ``PREP=none``, the periodic cell): radii finite and > 0,
+centres finite and inside the box, no sphere through a wall and no two overlapping by more
+than :data:`OVERLAP_MAX` mean diameters (items 3 and 4 below). Every such fault is reported at
+once, each naming the sphere(s) and the value (:func:`sphere_faults`).
 
 A packing brought from elsewhere (another code, a tomography scan, a crystal,
 ``yade_scripts/packing/import_xyzr.py``) is tested *as it is* by ``make triaxial PACKING=path.h5
@@ -106,6 +112,109 @@ def max_overlap(centres, radius):
     return (float(ov[k]), (int(i[k]), int(j[k]))) if ov[k] > 0 else (0.0, None)
 
 
+#: faults of each kind a refusal names one by one (it counts them all)
+LIST_MAX = 10
+
+
+def _listed(n_what, items):
+    """``"<n> <what>: a, b, … and k more"`` for the faults ``items`` of one kind."""
+    shown = ", ".join(items[:LIST_MAX])
+    more = f", … and {len(items) - LIST_MAX} more" if len(items) > LIST_MAX else ""
+    return f"{n_what}: {shown}{more}"
+
+
+def sphere_faults(centres, radius, edges, periodic):
+    """Every fault of the spheres themselves, all at once, each naming the sphere and the value.
+
+    The one packing check of every route (settle, ``PREP=none``, the periodic cell), before
+    any YADE work: radii finite and > 0, centres finite and inside the box, no sphere through a
+    non-periodic face (a wall) and no two spheres overlapping by more than :data:`OVERLAP_MAX`
+    mean diameters (of the spheres with a valid radius and centre).
+
+    Returns
+    -------
+    list of str
+        One line per kind of fault (empty: none), e.g. ``"2 spheres overlap by more than
+        0.001 D: spheres 4 and 9 overlap by 0.8 D, ..."``.
+    """
+    c, r = np.asarray(centres, float), np.asarray(radius, float)
+    e, per = np.asarray(edges, float), np.asarray(periodic, bool)
+    out = []
+    bad_r = ~np.isfinite(r) | ~(r > 0)
+    if bad_r.any():
+        out.append(_listed(f"{int(bad_r.sum())} radii not finite or ≤ 0 (every radius must be > 0)",
+                           [f"sphere {i} ({r[i]:.4g} m)" for i in np.flatnonzero(bad_r)]))
+    bad_c = ~np.all(np.isfinite(c), axis=1)
+    if bad_c.any():
+        out.append(_listed(f"{int(bad_c.sum())} centres not finite",
+                           [f"sphere {i} at {c[i].tolist()} m" for i in np.flatnonzero(bad_c)]))
+    ok = ~bad_r & ~bad_c
+    if not ok.any():
+        return out
+    d = 2.0 * float(r[ok].mean())
+    lo, hi = e[:, 0], e[:, 1]
+    outside = ok & np.any((c < lo) | (c > hi), axis=1)
+    if outside.any():
+        out.append(_listed(f"{int(outside.sum())} sphere centres outside the box {e.tolist()} m (allowed: every "
+                           f"centre within the box)", [f"sphere {i} at {c[i].tolist()} m" for i in np.flatnonzero(outside)]))
+    cross = []
+    for ax in np.flatnonzero(~per):
+        depth = np.maximum(lo[ax] - (c[:, ax] - r), c[:, ax] + r - hi[ax])
+        cross += [(float(depth[i]), i, "xyz"[ax]) for i in np.flatnonzero(ok & ~outside & (depth > OVERLAP_MAX * d))]
+    if cross:
+        out.append(_listed(f"{len(cross)} spheres cross a wall by more than {OVERLAP_MAX:g} D; allowed ≤ "
+                           f"{OVERLAP_MAX:g} D (the box edges are the walls' faces)",
+                           [f"sphere {i} crosses the {a} wall by {x / d:.3g} D" for x, i, a in sorted(cross, reverse=True)]))
+    pairs = overlaps(c, r, ok, OVERLAP_MAX * d)
+    if pairs:
+        out.append(_listed(f"{len(pairs)} pairs of spheres overlap by more than {OVERLAP_MAX:g} D; allowed ≤ "
+                           f"{OVERLAP_MAX:g} D (larger overlaps explode at the first step)",
+                           [f"spheres {i} and {j} overlap by {x / d:.3g} D" for x, i, j in pairs]))
+    return out
+
+
+def overlaps(centres, radius, ok, tol):
+    """``[(overlap [m], i, j)]`` of the pairs of valid (``ok``) spheres overlapping by more than ``tol``, largest first."""
+    from scipy.spatial import cKDTree
+    idx = np.flatnonzero(ok)
+    c, r = np.asarray(centres, float)[idx], np.asarray(radius, float)[idx]
+    if len(idx) < 2:
+        return []
+    pairs = cKDTree(c).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return []
+    i, j = pairs[:, 0], pairs[:, 1]
+    ov = r[i] + r[j] - np.linalg.norm(c[j] - c[i], axis=1)
+    keep = np.flatnonzero(ov > tol)
+    return sorted(((float(ov[k]), int(idx[i[k]]), int(idx[j[k]])) for k in keep), reverse=True)
+
+
+def _refuse_faults(path, faults):
+    """Refuse ``path`` with every fault of its spheres (:func:`sphere_faults`), if any."""
+    if faults:
+        _fail(path, "faults of its spheres (every one, by kind):\n  " + "\n  ".join(faults))
+
+
+def check_spheres(path):
+    """The packing check of the routes that prepare a packing (settle, the periodic cell):
+    a valid packing product whose spheres have no fault (:func:`sphere_faults`); its arrays
+    (:func:`read`).
+
+    Raises
+    ------
+    PackingError
+        Naming PACKING and every fault at once, before any YADE work.
+    """
+    pk = read(path)
+    c, r, e = pk["centres"], pk["radius"], pk["edges"]
+    if c.ndim != 2 or c.shape[1] != 3 or r.shape != (len(c),) or e.shape != (3, 2):
+        _fail(path, f"positions {c.shape}, radius {r.shape}, edges {e.shape}: expected (N, 3), (N,), (3, 2)")
+    if not np.all(np.isfinite(e)) or np.any(e[:, 1] <= e[:, 0]):
+        _fail(path, f"box edges {e.tolist()} m: every axis needs finite lo < hi")
+    _refuse_faults(path, sphere_faults(c, r, e, pk["periodic"]))
+    return pk
+
+
 def check(path, periodic="refuse"):
     """Refuse a packing that cannot be confined and sheared as it is; return its measures.
 
@@ -127,19 +236,12 @@ def check(path, periodic="refuse"):
     Raises
     ------
     PackingError
-        On the first failed check (module docstring), naming the number and the limit.
+        Every fault of its spheres at once (:func:`check_spheres`), else the first other failed
+        check (module docstring), naming the number and the limit.
     """
     PRM.validate_choice("PERIODIC", periodic, PERIODIC_CHOICES)
-    pk = read(path)
+    pk = check_spheres(path)
     c, r, e, per = pk["centres"], pk["radius"], pk["edges"], pk["periodic"]
-    if c.ndim != 2 or c.shape[1] != 3 or r.shape != (len(c),) or e.shape != (3, 2):
-        _fail(path, f"positions {c.shape}, radius {r.shape}, edges {e.shape}: expected (N, 3), (N,), (3, 2)")
-    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(r)) and np.all(np.isfinite(e))):
-        _fail(path, "non-finite positions, radii or box edges")
-    if np.any(r <= 0):
-        _fail(path, f"{int(np.sum(r <= 0))} radii ≤ 0 (smallest {r.min():.4g} m); every radius must be > 0")
-    if np.any(e[:, 1] <= e[:, 0]):
-        _fail(path, f"box edges {e.tolist()} m: every axis needs lo < hi")
     if np.any(per) and periodic == "refuse":
         axes = ", ".join("xyz"[a] for a in range(3) if per[a])
         _fail(path, f"periodic along {axes}: the laboratory's box has six walls, and a wall at a periodic "
@@ -147,22 +249,6 @@ def check(path, periodic="refuse"):
                     f"allowed: no periodic axis, or PERIODIC=walls to accept walls there")
     d = 2.0 * float(r.mean())
     from yade_scripts.scene.boundary import wall_faces
-    lo, hi = e[:, 0], e[:, 1]
-    # centres: inside the box on every axis (a periodic cell holds each sphere once)
-    out = np.any((c < lo) | (c > hi), axis=1)
-    if np.any(out):
-        k = int(np.flatnonzero(out)[0])
-        _fail(path, f"{int(out.sum())} sphere centres outside the box {e.tolist()} m (first: sphere {k} at "
-                    f"{c[k].tolist()} m); allowed: every centre within the box")
-    # spheres: none through a non-periodic face (a wall) by more than OVERLAP_MAX D
-    cross = np.zeros(3)
-    for ax in range(3):
-        if not per[ax]:
-            cross[ax] = max(float(np.max(lo[ax] - (c[:, ax] - r))), float(np.max(c[:, ax] + r - hi[ax])))
-    if np.max(cross) > OVERLAP_MAX * d:
-        ax = int(np.argmax(cross))
-        _fail(path, f"a sphere crosses the {'xyz'[ax]} wall by {cross[ax] / d:.3g} D; allowed ≤ "
-                    f"{OVERLAP_MAX:g} D (the box edges are the walls' faces)")
     faces = wall_faces(c, r, e, per)
     L = faces[:, 1] - faces[:, 0]
     # the limits of every scene (params); the count of spheres is not one of them here: a box
@@ -176,10 +262,7 @@ def check(path, periodic="refuse"):
         _fail(path, f"solid fraction {phi:.3f} of {len(r)} spheres in a box of "
                     f"{(L / d).round(2).tolist()} D; allowed φ ≥ {PRM.MIN_SOLID_FRACTION:g} "
                     f"(too few spheres for the box)")
-    ov, pair = max_overlap(c, r)
-    if ov > OVERLAP_MAX * d:
-        _fail(path, f"spheres {pair[0]} and {pair[1]} overlap by {ov / d:.3g} D; allowed ≤ {OVERLAP_MAX:g} D "
-                    f"(larger overlaps explode at the first step: the confined state would not be the user's)")
+    ov, _ = max_overlap(c, r)
     return dict(N=len(r), D_mean=d, faces=faces, box_diameters=L / d, phi=float(phi), max_overlap_D=ov / d,
                 periodic=per, content_hash=layout.content_hash(path))
 

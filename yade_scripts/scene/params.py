@@ -166,7 +166,9 @@ def validate_packing(packing, label="packing"):
     if not os.path.exists(packing):
         if packing.endswith(".h5") or os.sep in packing:
             raise ParameterError(f"{what}: no such file; allowed: {', '.join(PACKINGS)} "
-                                 f"or an existing packing product ending in .h5")
+                                 f"or an existing packing product ending in .h5 (make it first: `make crystal "
+                                 f"LATTICE=fcc CELLS=3` writes runs/packings/crystal-fcc-c3.h5; "
+                                 f"yade_scripts/packing/import_xyzr.py converts an x y z r text)")
         raise ParameterError(f"{what} is unknown; allowed: {', '.join(PACKINGS)} "
                              f"or the path of a packing product ending in .h5")
     problem = packing_problem(packing)

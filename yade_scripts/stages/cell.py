@@ -49,6 +49,7 @@ import numpy as np
 
 
 from postprocess.contract import units
+from yade_scripts.packing import check as packing_check
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
 from yade_scripts.stages.skeleton import (Instability, Phase, RunControl, Stage, at_first_tick, exit_status,
@@ -193,6 +194,8 @@ class CellConfig:
     lateral_ratio: float | None = None
 
     def validate(self):
+        """Check the ranges and the packing's spheres (before any YADE work); return ``self``."""
+        packing_check.check_spheres(self.packing)
         PRM.validate_compress(0.64, self.mu_compaction or 0.0, self.inertial_number, self.model, self.dt_safety,
                               self.p_cap, "servo")
         for name, v in (("slab_floor", self.slab_floor), ("slab_top", self.slab_top)):

@@ -68,6 +68,7 @@ import numpy as np
 
 
 from yade_scripts.core import layout
+from yade_scripts.packing import check as packing_check
 from yade_scripts.scene import models
 from yade_scripts.scene.params import ParameterError, validate_parameter
 from yade_scripts.stages.skeleton import Instability, Phase, RunControl, Stage, exit_status
@@ -161,6 +162,7 @@ class SettleConfig:
             if not ok:
                 raise ParameterError(f"{name}={getattr(self, name)!r}: {why}")
         validate_parameter("dt_safety", self.dt_safety)
+        packing_check.check_spheres(self.packing)   # every fault of its spheres at once, before YADE
         return self
 
     @property
@@ -452,7 +454,7 @@ def main(argv=None):
         cfg = SettleConfig(a.packing, a.out, a.model, a.ub_tol, a.ke_tol, a.max_steps, a.min_steps,
                            a.record_every, a.damping, a.g_scale, not a.no_gravity, a.dt_safety).validate()
     except ParameterError as e:
-        ap.error(str(e))
+        ap.exit(2, f"{ap.prog}: error: {e}\n")   # (a usage error without the usage: the message is long)
     return exit_status("settle", SettleStage(cfg, RunControl(60 * a.checkpoint_minutes, a.progress_seconds, a.quiet)).run)
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from postprocess.contract import units
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
 from yade_scripts.stages.skeleton import exit_status
+from yade_scripts.stages.triaxial import softening
 from yade_scripts.stages.triaxial.config import PREPARATIONS, ROTATIONS
 from yade_scripts.stages.triaxial.stage import run_triaxial
 
@@ -41,6 +42,10 @@ def parser():
     ap.add_argument("--max-strain", type=float, default=PRM.MAX_STRAIN,
                     help="deviatoric-strain limit (default %(default)s; docs/study.md)")
     ap.add_argument("--plateau-margin", type=float, default=0.01)
+    ap.add_argument("--soften-drop", type=float, default=softening.SOFTEN_DROP,
+                    help="softening stop: q/p at least this fraction below its peak (default %(default)s)")
+    ap.add_argument("--soften-strain", type=float, default=softening.SOFTEN_STRAIN,
+                    help="... falling steadily over this deviatoric strain after it (default %(default)s)")
     ap.add_argument("--control-every", type=int, default=10)
     ap.add_argument("--confine-record-every", type=int, default=50,
                     help="steps between records of the confinement path (0: none; default %(default)s)")
@@ -84,6 +89,7 @@ def main(argv=None):
                      preparation=a.prep, rotations=a.rotations, periodic=a.periodic, mu=a.mu, boundary=a.boundary,
                      model=a.model, dt_safety=a.dt_safety, damping=a.damping, record_strain=a.record_strain,
                      max_strain=a.max_strain, plateau_margin=a.plateau_margin, control_every=a.control_every,
+                     soften_drop=a.soften_drop, soften_strain=a.soften_strain,
                      confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps, vtk=vtk,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     return exit_status("triaxial", run)

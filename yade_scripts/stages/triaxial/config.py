@@ -17,6 +17,7 @@ from yade_scripts.core.layout import BOUNDARIES
 from yade_scripts.packing import check as packing_check
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
+from yade_scripts.stages.triaxial import softening
 
 #: how the tested state was made (``PREP=``): settled and compressed, or the packing as it is
 PREPARATIONS = ("settle+compress", "none")
@@ -89,6 +90,11 @@ class TriaxialConfig:
         within ~50 steps and the packing settles after). > 0: they go geometrically from
         the compressed state's mean pressure (its last record) to P over this many steps,
         a slow isotropic loading whose path the confinement record follows.
+    soften_drop, soften_strain, soften_steady : float
+        The softening stop (:mod:`yade_scripts.stages.triaxial.softening`): with no q_T plateau
+        found, the shear stops once q/p has fallen steadily, over the last ``soften_strain``
+        after its peak, to at least ``soften_drop`` below it, by ``soften_steady`` times the
+        records' scatter.
     boundary : {"walls", "periodic"}
         The boundary of the compressed scene (:data:`yade_scripts.core.layout.BOUNDARIES`): six
         walls (TriaxialStressController) or the periodic cell
@@ -135,6 +141,9 @@ class TriaxialConfig:
     boundary: str = "walls"
     confine_record_every: int = 50
     confine_ramp_steps: int = 0
+    soften_drop: float = softening.SOFTEN_DROP
+    soften_strain: float = softening.SOFTEN_STRAIN
+    soften_steady: float = softening.SOFTEN_STEADY
 
     def __post_init__(self):
         if self.model is None:  # the compressed product's
@@ -152,8 +161,18 @@ class TriaxialConfig:
                                      f"the periodic cell takes a prepared state (python -m yade_scripts.stages.cell)")
         PRM.validate_choice("ROTATIONS", self.rotations, ROTATIONS)
         self._validate_confinement()
+        self._validate_softening()
         self._validate_input()
         return self
+
+    def _validate_softening(self):
+        """The softening stop's stated fraction, strain window and steadiness."""
+        for name, ok, allowed in (("soften_drop", 0 < self.soften_drop < 1, "0 < soften_drop < 1"),
+                                  ("soften_strain", 0 < self.soften_strain <= 1, "0 < soften_strain ≤ 1"),
+                                  ("soften_steady", self.soften_steady > 0, "soften_steady > 0")):
+            if not ok:
+                raise PRM.ParameterError(f"{name}={getattr(self, name)!r}: allowed {allowed} (the softening stop, "
+                                         f"yade_scripts/stages/triaxial/softening.py)")
 
     def _validate_confinement(self):
         """The confinement record's period and the confining ramp."""

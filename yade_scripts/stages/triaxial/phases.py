@@ -100,7 +100,8 @@ class Confine(Phase):
 
 class Shear(Phase):
     """Phase 2: z strain-rate controlled, x and y at the lateral stress that holds p = P;
-    records every ``record_strain``; stops at the q_T plateau or the strain limit."""
+    records every ``record_strain``; stops at the q_T plateau, when it has peaked and keeps
+    softening without one, or at the strain limit."""
 
     name = "shear"
 
@@ -158,7 +159,10 @@ class Shear(Phase):
         t0 = time.perf_counter()
         st.record()
         t1 = time.perf_counter()
-        why = st.plateau_stop() if st.n_records % cfg.plateau_every == 0 else None
+        checked = st.n_records % cfg.plateau_every == 0
+        why = st.plateau_stop() if checked else None
+        if why is None and checked:
+            why = st.softening_stop()   # peaked and softening, no plateau: stop with that verdict
         t2 = time.perf_counter()
         self.record_seconds += t1 - t0
         self.plateau_seconds += t2 - t1

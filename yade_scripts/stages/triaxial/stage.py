@@ -26,7 +26,7 @@ from yade_scripts.scene import params as PRM
 from yade_scripts.scene.observe import Spheres
 from yade_scripts.stages.skeleton import (RunControl, Stage, at_first_tick, input_checkpoint, input_parameters,
                                           insert_before_integrator, install_hook, save_atomic)
-from yade_scripts.stages.triaxial import checks, records
+from yade_scripts.stages.triaxial import checks, records, softening
 from yade_scripts.stages.triaxial import summary as summaries
 from yade_scripts.stages.triaxial.config import TriaxialConfig
 from yade_scripts.stages.triaxial.phases import Confine, Shear
@@ -48,6 +48,7 @@ class TriaxialStage(Stage):
         self.n_records, self.next_eq = 0, -1.0
         self.curves = records.new_curves()
         self.yield_point = None
+        self.plateau_onset = None   # where the live detector last found the q_T plateau (None: not found)
 
     def input_path(self):
         if not os.path.exists(self.src):
@@ -97,7 +98,8 @@ class TriaxialStage(Stage):
                "max_strain": cfg.max_strain, "plateau_margin": cfg.plateau_margin,
                "control_every": cfg.control_every, "confine_record_every": cfg.confine_record_every,
                "confine_ramp_steps": cfg.confine_ramp_steps,
-               "p_tol": cfg.p_tol, "p_gain": cfg.p_gain,
+               "p_tol": cfg.p_tol, "p_gain": cfg.p_gain, "soften_drop": cfg.soften_drop,
+               "soften_strain": cfg.soften_strain, "soften_steady": cfg.soften_steady,
                "mu": m["mu"], "gravity": 0.0, "mean_diameter": m["d"], "density": m["rho"],
                "input": os.path.abspath(self.src), "vtk_strains": list(cfg.vtk) or "none",
                "yade_version": yade_version(), "n_particles": n, "packing": "unknown", "N": n, "seed": -1}
@@ -207,17 +209,28 @@ class TriaxialStage(Stage):
 
     def plateau_stop(self):
         """Stop reason if the q_T plateau is found and the record is ``plateau_margin`` past it."""
+        self.plateau_onset = None
         if self.n_records < self.cfg.plateau_min_records:
             return None
         try:
             yp = records.detect(self.curves)
         except plateau.PlateauNotReached:
             return None
+        self.plateau_onset = yp.strain
         if self.curves["eq"][-1] < yp.strain + self.cfg.plateau_margin:
             return None
         self.yield_point = yp
         return (f"q_T plateau from ε_q = {yp.strain:.4f} (q_T = {units.kPa(yp.value):.2f} ± "
                 f"{units.kPa(yp.stderr):.2f} kPa), record ends {self.curves['eq'][-1] - yp.strain:.4f} past it")
+
+    def softening_stop(self):
+        """Stop reason if q/p has peaked and keeps softening while the detector, which has looked,
+        finds no q_T plateau (:func:`yade_scripts.stages.triaxial.softening.verdict`), else None."""
+        if self.n_records < self.cfg.plateau_min_records or self.plateau_onset is not None:
+            return None
+        c, cfg = self.curves, self.cfg
+        return softening.verdict(c["eq"], np.asarray(c["q"]) / np.asarray(c["p"]), cfg.soften_drop,
+                                 cfg.soften_strain, cfg.soften_steady)
 
     def vtk_maybe(self, eq):
         """Arm the VTK recorder for one snapshot for each VTK strain ``eq`` has passed."""
