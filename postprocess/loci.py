@@ -38,7 +38,7 @@ from postprocess.contract import schema
 from postprocess.contract.atomic import atomic_write
 from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHODS, PlateauNotReached, detect_plateau, peak_yield,
                       sliding_yield, strain_yield)
-from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, find_triaxial, load_triaxial
+from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, find_triaxial, load_triaxial
 from postprocess.contract.units import kPa
 
 DEFAULT_OUT = os.path.join("results", "loci")
@@ -139,6 +139,19 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
     except PlateauNotReached:
         row["eps_q_fixed"] = FIXED_STRAIN   # the record ends before it: NaN (p, q)
     return row
+
+
+def mark_duplicates(rows, inputs, log=None):
+    """Mark each run that repeats another by content (its sweep point and seed; a copy under
+    another file name, or the same seed run twice) ``status = "duplicate"``, with the reason
+    and a warning: the point counts it once (:func:`postprocess.runs.duplicate_runs`)."""
+    use = [i for i, r in enumerate(rows) if r["status"] != "error"]
+    keys = [tuple(rows[i][k] for k in POINT_KEYS) + (rows[i]["seed"],) for i in use]
+    found = duplicate_runs(keys, [inputs[i] for i in use], [rows[i]["path"] for i in use])
+    for k, why in found.items():
+        rows[use[k]].update(status="duplicate", reason=why)
+        if log:
+            log(f"loci: WARNING: {rows[use[k]]['path']}: {why}")
 
 
 # ------------------------------------------------------------------------------------------
@@ -358,8 +371,9 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
     dict
         ``{"runs": {col: array}, "points": {...}, "fits": {...}}`` (schema LOCI_TABLES).
     """
-    rows = []
+    rows, inputs = [], []
     for path in paths:
+        inputs.append(None)
         try:
             curves = load_triaxial(path)
         except Exception as e:  # one unreadable product must not sink the table
@@ -371,9 +385,11 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
                 log(f"loci: {path}: unreadable ({e})")
             continue
         row = run_row(curves, method, sliding_threshold)
+        inputs[-1] = curves.parameters.get("input_sha256")
         if log and row["status"] != "ok":
             log(f"loci: {path}: {row['status']}: {row['reason']}")
         rows.append(row)
+    mark_duplicates(rows, inputs, log)
     points = aggregate(rows)
     fits, curvature = fit_points(points, rows)
     return {"runs": table_columns(rows, schema.LOCI_RUNS), "points": table_columns(points, schema.LOCI_POINTS),

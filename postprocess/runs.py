@@ -207,6 +207,39 @@ def find_triaxial(root=RUNS_DIR, pattern=TRIAXIAL_GLOB):
     return sorted(glob.glob(os.path.join(root, pattern), recursive=True))
 
 
+def duplicate_runs(keys, inputs, paths):
+    """Which runs repeat an earlier one, by content, not file name: ``{index: reason}``.
+
+    Parameters
+    ----------
+    keys : list of tuple
+        Each run's identity: its sweep point and seed (what an average over seeds counts once).
+    inputs : list of str or None
+        Each run's ``input_sha256`` (the state it sheared), None if not recorded.
+    paths : list of str
+        The products, for the reasons.
+
+    Returns
+    -------
+    dict
+        The index of every run whose identity an earlier one has, and why: a copy (the same
+        input too) or the same seed run again from another input; the earlier run is counted.
+    """
+    first, out = {}, {}
+    for i, key in enumerate(keys):
+        if key not in first:
+            first[key] = i
+            continue
+        j = first[key]
+        if inputs[i] == inputs[j]:
+            out[i] = f"the same run as {paths[j]} (same parameters, seed and input): counted once"
+        else:
+            out[i] = (f"another run of the same seed and parameters as {paths[j]}, from another input "
+                      f"(input_sha256 {str(inputs[i])[:12]} vs {str(inputs[j])[:12]}): counted once, {paths[j]} "
+                      f"kept; remove the one that is not wanted")
+    return out
+
+
 def select(curves, packing=None, P=None, rtol=1e-6):
     """The curves of a given packing and/or confining pressure ``P`` [Pa]."""
     out = []

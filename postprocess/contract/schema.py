@@ -219,7 +219,8 @@ _SWEEP = (
 LOCI_RUNS = _SWEEP + (
     Column("seed", "1", "i", "packing seed"),
     Column("path", "1", "s", "triaxial product the row comes from"),
-    Column("status", "1", "s", "ok | not_reached (partial estimate) | error"),
+    Column("status", "1", "s", "ok | not_reached (partial estimate) | error | duplicate (repeats another run's "
+                               "content: counted once)"),
     Column("criterion", "1", "s", "yield criterion, e.g. plateau:mser"),
     Column("reason", "1", "s", "why not ok (empty if ok)"),
     Column("eps_q_yield", "1", "f", "deviatoric strain at the q_T plateau onset"),

@@ -203,3 +203,24 @@ def test_peak_from_the_ticks_when_the_product_has_it(tmp_path):
     assert pts["n_seeds"][0] == 2
     assert pts["peak_q_over_p"][0] == pytest.approx((0.6 + qp) / 2)
     assert pts["peak_q_over_p_err"][0] == pytest.approx(abs(0.6 - qp) / 2)
+
+
+def test_a_copy_under_another_name_is_one_run_not_two_seeds(tmp_path):
+    """A product copied as triax_P800.0_I1e-3.h5 made the point "n 3" from two seeds, seed 1 listed
+    twice; a run is its content (parameters, seed, input), so the copy is counted once, warned about."""
+    import shutil
+    root = tmp_path / "runs"
+    for s in (1, 2):
+        write_triaxial(triax_path(root, "iso", 800e3, seed=s), P=800e3, packing="iso", seed=s, qT_inf=0.15 * 800e3,
+                       qN_inf=0.3 * 800e3, x_n=0.002, noise=0.02, noise_seed=s, n=400)
+    one = triax_path(root, "iso", 800e3, seed=1)
+    copy = os.path.join(os.path.dirname(one), "triax_P800.0_I1e-3.h5")
+    shutil.copy(one, copy)
+    said = []
+    t = loci.build(loci.find_triaxial(str(root)), log=said.append)
+    pts, runs = t["points"], t["runs"]
+    assert list(pts["n_seeds"]) == [2] and list(pts["seeds"]) == ["1;2"]
+    assert sorted(runs["status"]) == ["duplicate", "ok", "ok"]
+    dup = list(runs["status"]).index("duplicate")
+    assert "same parameters, seed and input" in runs["reason"][dup] and "counted once" in runs["reason"][dup]
+    assert any("WARNING" in m and "counted once" in m for m in said)
