@@ -23,13 +23,15 @@ Protocol (docs/dem.md, "Triaxial test"):
    ``goal1 = goal2 = σ_lat = (−3P − σ_zz)/2`` updated every ``control_every`` steps from the
    wall stress, so that p = −(σ_xx + σ_yy + σ_zz)/3 stays at P. Records every
    ``record_strain`` of deviatoric strain; stops once :func:`postprocess.yieldpoint.plateau.detect_plateau`
-   finds the q_T plateau and the strain is ``plateau_margin`` past its onset, or at
-   ``max_strain``.
+   finds the q_T plateau and the strain is ``plateau_margin`` past its onset, once q/p has
+   peaked and keeps softening with no plateau found (:mod:`~yade_scripts.stages.triaxial.softening`),
+   or at ``max_strain``.
 
 The modules, each building on the ones before it:
 
 * :mod:`~yade_scripts.stages.triaxial.config` — :class:`TriaxialConfig` (the knobs) and its validation;
 * :mod:`~yade_scripts.stages.triaxial.records` — when a record is due, the curves, the p statistics;
+* :mod:`~yade_scripts.stages.triaxial.softening` — the softening stop's verdict (pure numpy);
 * :mod:`~yade_scripts.stages.triaxial.checks` — the instability checks and the as-is refusal;
 * :mod:`~yade_scripts.stages.triaxial.phases` — :class:`Confine` and :class:`Shear`;
 * :mod:`~yade_scripts.stages.triaxial.summary` — the ``/summary``, its JSON and the yield line;
