@@ -15,6 +15,28 @@ if HERE not in sys.path:  # labs.py, localslurm.py
     sys.path.insert(0, HERE)
 
 
+@pytest.fixture
+def in_tmp(tmp_path, monkeypatch):
+    """The test's folder as the working directory, RUNS unset."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("RUNS", raising=False)
+    return tmp_path
+
+
+@pytest.fixture
+def fake_make(in_tmp):
+    """The stand-in for make (fakes.FAKE_MAKE) in the test's folder, logging to make.jsonl."""
+    from fakes import FAKE_MAKE
+    root = os.path.dirname(os.path.dirname(HERE))
+    p = in_tmp / "fake_make.py"
+    p.write_text(FAKE_MAKE.format(py=sys.executable, root=root))
+    p.chmod(0o755)
+    os.environ["FAKE_LOG"] = str(in_tmp / "make.jsonl")
+    yield str(p)
+    for k in ("FAKE_LOG", "FAKE_FAIL_P", "FAKE_SECONDS", "FAKE_NOT_REACHED_P"):
+        os.environ.pop(k, None)
+
+
 @pytest.fixture(scope="module")
 def slurm_cluster(tmp_path_factory):
     import localslurm

@@ -22,6 +22,8 @@ from yade_scripts.orchestration import runner as R
 from yade_scripts.orchestration import slurm as S
 from yade_scripts.orchestration.lock import ProductLock
 
+from fakes import calls
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 TINY = os.path.join(HERE, "tiny.table")
@@ -32,13 +34,6 @@ def _table(tmp_path, text, name="t.table"):
     p = tmp_path / name
     p.write_text(textwrap.dedent(text))
     return str(p)
-
-
-@pytest.fixture
-def in_tmp(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.delenv("RUNS", raising=False)
-    return tmp_path
 
 
 # --- the graph ------------------------------------------------------------------------------
@@ -205,70 +200,8 @@ def test_lines_disagreeing_on_a_prepared_state_are_refused(in_tmp, tmp_path):
 
 # --- the local runner, with a stand-in for make ------------------------------------------------
 
-FAKE_MAKE = r'''#!{py}
-"""Stand-in for make: writes the product of the target the campaign asks for."""
-import json, os, sys, time
-sys.path.insert(0, {root!r})
-from postprocess.contract.units import from_kPa
-from yade_scripts.core import layout
-args = [a for a in sys.argv[1:] if a != "--no-print-directory"]
-while args and args[0] == "-o":
-    args = args[2:]
-target, kv = args[0], dict(a.split("=", 1) for a in args[1:])
-run = layout.Run(kv.get("PACKING", "aniso"), int(kv.get("N", 2000)), int(kv.get("SEED", 1)), kv["MODEL"],
-                 root=kv.get("RUNS", "runs"), preparation=kv.get("PREPARATION", "handover"))
-path = {{"settle": run.settled, "compress": run.compressed}}.get(target, lambda: target)()
-if target == "triaxial":
-    path = run.triaxial(from_kPa(float(kv["P"])), float(kv["I"]))
-if "STUDY_OUT" in kv:   # a setting of the study (the Makefile's $(STUDY_OUT) rule)
-    target, path = "triaxial", kv["STUDY_OUT"]
-t0 = time.time()
-time.sleep(float(os.environ.get("FAKE_SECONDS", "0.6")))
-if target == "triaxial" and kv["P"] == os.environ.get("FAKE_FAIL_P"):
-    print("triaxial: UNSTABLE: kinetic energy grew 1e6x in 100 steps", file=sys.stderr)
-    sys.exit(2)
-os.makedirs(os.path.dirname(path), exist_ok=True)
-# a stage's product records the SHA-256 of the file it read (its input) and where that is
-source = {{"settle": run.packing_file(), "compress": run.settled()[:-3] + ".yade.gz",
-          "triaxial": run.compressed()[:-3] + ".yade.gz"}}.get(target)
-if source is not None:
-    import numpy as np
-    from postprocess.contract.writer import RunWriter
-    import hashlib
-    ident = {{"input_sha256": hashlib.sha256(open(source, "rb").read()).hexdigest(),
-             "input_file": os.path.relpath(source, os.path.dirname(path))}} if os.path.exists(source) else {{}}
-    w = RunWriter(path, kind={{"settle": "settle", "compress": "compress"}}.get(target, "triaxial"),
-                  parameters={{"P": from_kPa(float(kv.get("P", 800))), **ident}})
-    w.write_particles(np.arange(2), np.full(2, 1e-4))
-    w.set_box()
-    if target == "triaxial":
-        w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
-                  yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001)
-    else:   # the checkpoint the next stage reads: other bytes at every build
-        open(path[:-3] + ".yade.gz", "w").write(repr(time.time()))
-    w.finish()
-else:
-    open(path + ".part", "w").write(repr(time.time()))
-    os.replace(path + ".part", path)
-with open(os.environ["FAKE_LOG"], "a") as fh:
-    fh.write(json.dumps({{"target": path, "start": t0, "end": time.time()}}) + "\n")
-'''
-
-
-@pytest.fixture
-def fake_make(in_tmp):
-    p = in_tmp / "fake_make.py"
-    p.write_text(FAKE_MAKE.format(py=PY, root=ROOT))
-    p.chmod(0o755)
-    os.environ["FAKE_LOG"] = str(in_tmp / "make.jsonl")
-    yield str(p)
-    for k in ("FAKE_LOG", "FAKE_FAIL_P", "FAKE_SECONDS", "FAKE_NOT_REACHED_P"):
-        os.environ.pop(k, None)
-
-
 def _calls(in_tmp):
-    with open(in_tmp / "make.jsonl") as fh:
-        return [json.loads(ln) for ln in fh]
+    return calls(in_tmp)
 
 
 def test_runner_builds_each_state_once_then_lines_concurrently(fake_make, in_tmp):
@@ -296,72 +229,6 @@ def test_runner_builds_each_state_once_then_lines_concurrently(fake_make, in_tmp
     # nothing again on a third pass: every product is whole
     R.run(C.load(TINY), jobs=2, make=fake_make, log=lambda m: None)
     assert len(_calls(in_tmp)) == len(calls)
-
-
-def test_a_product_whose_input_changed_is_rebuilt_with_everything_after_it(fake_make, in_tmp):
-    """The packing replaced under the same name: the runner took every existing product as done
-    and printed the old run's q/p; now the settled state, the compressed state and the line are
-    out of date (their recorded input changed), said so, and rebuilt in order."""
-    camp = C.load(TINY, "3")
-    sts, _ = R.run(camp, jobs=1, make=fake_make, log=lambda m: None)
-    assert sts[3][0] == "done"
-    first = len(_calls(in_tmp))
-    packing, settled, compressed, line = (n for n in camp.chain(camp.lines[3].node))
-    assert all(n.done() for n in (packing, settled, compressed, line))
-    with open(packing.product, "w") as fh:             # another seed's file at the same path
-        fh.write("another packing")
-    assert not settled.done() and "its input" in settled.stale() and "changed since it was built" in settled.stale()
-    assert C.node_state(settled) == ("pending", f"out of date: {settled.stale()}")
-    msgs = []
-    sts, _ = R.run(C.load(TINY, "3"), jobs=1, make=fake_make, log=msgs.append)
-    rebuilt = [c["target"] for c in _calls(in_tmp)[first:]]
-    assert rebuilt == [settled.product, compressed.product, line.product], rebuilt
-    assert any("out of date" in m and settled.product in m for m in msgs), msgs
-    assert sts[3][0] == "done" and all(n.done() for n in (packing, settled, compressed, line))
-
-
-def test_locked_rebuilds_what_make_found_out_of_date_and_keeps_only_a_current_product(in_tmp, monkeypatch, capsys):
-    """``runner locked`` kept any product that existed when its turn came ("built by another runner
-    while this one waited; kept"), even one make had found out of date before any wait."""
-    import hashlib
-    from postprocess.contract.writer import RunWriter
-    monkeypatch.delenv(R.HELD_ENV, raising=False)
-    src, product = in_tmp / "runs" / "packings" / "pk.h5", str(in_tmp / "runs" / "pk" / "settled.h5")
-    os.makedirs(src.parent)
-    src.write_text("seed 1")
-    marker = str(in_tmp / "ran")
-    cmd = [PY, "-c", f"open({marker!r}, 'a').write('x')"]
-
-    def file_sha256(path):
-        return hashlib.sha256(open(path, "rb").read()).hexdigest()
-
-    def build(sha):
-        w = RunWriter(product, "settle", {"input_sha256": sha, "input_file": os.path.relpath(src, os.path.dirname(product))})
-        w.finish()
-
-    def ran():
-        return open(marker).read() if os.path.exists(marker) else ""
-
-    build(file_sha256(src))           # there before: make asks for it again (a prerequisite is newer)
-    assert R.locked(product, cmd) == 0 and ran() == "x"
-    assert "is out of date (make found a prerequisite newer than it); rebuilding" in capsys.readouterr().err
-    src.write_text("seed 2")          # its input replaced: the message says so
-    assert R.locked(product, cmd) == 0 and ran() == "xx"
-    assert f"its input {src} changed since it was built" in capsys.readouterr().err
-    for current, runs in ((True, "xx"), (False, "xxx")):   # built while this one waited: kept if current
-        os.remove(product)
-        holder = ProductLock(product)
-        holder.acquire()
-        sha = file_sha256(src) if current else "0" * 64
-        t = threading.Timer(1.0, lambda: (build(sha), holder.release()))
-        t.start()
-        assert R.locked(product, cmd) == 0
-        t.join()
-        err = capsys.readouterr().err
-        assert ran() == runs, err
-        assert ("from the current input; kept" in err) if current else ("but its input" in err and "rebuilding" in err)
-    killed = [PY, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGTERM)"]
-    assert R.locked(str(in_tmp / "runs" / "other.h5"), killed) == 128 + 15   # a shell's status, not Python's -15
 
 
 def test_a_failed_line_fails_alone_with_its_reason_and_log(fake_make, in_tmp):

@@ -146,3 +146,66 @@ def test_interrupted_compression_resumes_to_the_uninterrupted_state(lab, compres
     assert abs(s1["fabric_eps_final"] - s0["fabric_eps_final"]) < 0.015
     assert abs(s1["p_final"] / s0["p_final"] - 1) < 0.02
     assert len(s1["resumed_at_steps"]) == 1
+
+
+#: how far the printed measures of a test on a resumed preparation may be from those on the
+#: uninterrupted one, at N = 2000 (docs/dem.md, "Reliability"): the compression's (as above),
+#: and the triaxial test's q/p at the peak, at ε_q = 0.03 (the fixed-strain measure) and at the
+#: yield point (q_T plateau; its combined standard errors)
+RESUME_TOL_N2000 = {"peak_q_over_p": 0.03, "fixed_q_over_p": 0.03, "yield_se": 3.0}
+
+
+def _shear(compressed, out):
+    """The triaxial test on a compressed state, quick (I = 1e-2) but to ε_q ≥ 0.03; its summary and q/p at 0.03."""
+    from postprocess.contract.h5md import Product
+    from postprocess.runs import load_triaxial
+    from postprocess.yieldpoint.measures import strain_yield
+    subprocess.run([sys.executable, "-m", "yade_scripts.stages.triaxial", "--compressed", compressed, "--P-kPa", "800",
+                    "--I", "1e-2", "--max-strain", "0.035", "--record-strain", "1e-3", "--out", out],
+                   check=True, env=ENV, cwd=ROOT, capture_output=True)
+    c = load_triaxial(out)
+    with Product(out) as p:
+        return p.summary, strain_yield(c.eps_q, c.q, c.p).q_over_p
+
+
+def test_a_resumed_preparation_changes_no_printed_measure_beyond_its_tolerance_at_N2000(tmp_path):
+    """SIGTERM in the compression of N = 2000 spheres, resumed: the compressed state within the
+    tolerances above, and the triaxial test on it within RESUME_TOL_N2000 of the test on the
+    uninterrupted state, for every measure ``make triaxial`` prints (at N = 300 the state was within
+    its tolerances while q/p at ε_q = 0.03 came out 24 % low). The test on the resumed state says
+    that its input was resumed (``upstream_resumed``); the other says nothing."""
+    from postprocess.contract.h5md import Product
+    pk = _packing(tmp_path / "pk.h5", n=2000)
+    settled = str(tmp_path / "settled.h5")
+    subprocess.run(_settle(pk, settled, "--quiet"), check=True, env=ENV, cwd=ROOT)
+    base = [sys.executable, "-m", "yade_scripts.stages.compress", "--settled", settled]
+    ref, cut = str(tmp_path / "ref.h5"), str(tmp_path / "cut.h5")
+    subprocess.run(base + ["--out", ref], check=True, env=ENV, cwd=ROOT, capture_output=True)
+    with Product(ref) as p:
+        s0 = p.summary
+    with Product(settled) as p:
+        start = int(p.summary["steps"])      # the compression starts at the settled state's step
+    rc, err = _interrupt(base + ["--out", cut, "--checkpoint-minutes", "0.01", "--progress-seconds", "0.5"],
+                         cut + ".ckpt.yade.gz", signal.SIGTERM, after_step=start + int(s0["steps"]) // 2, timeout=900)
+    assert rc == 130, err[-1500:]
+    r = subprocess.run(base + ["--out", cut], env=ENV, cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "resuming from" in r.stderr, r.stderr[-2000:]
+    with Product(cut) as p:
+        s1 = p.summary
+    assert len(s1["resumed_at_steps"]) == 1
+    assert abs(s1["phi_reached"] - s0["phi_reached"]) < 0.003
+    assert abs(s1["coordination_final"] - s0["coordination_final"]) < 0.15
+    assert abs(s1["fabric_eps_final"] - s0["fabric_eps_final"]) < 0.015
+    assert abs(s1["p_final"] / s0["p_final"] - 1) < 0.02
+    t0, f0 = _shear(ref, str(tmp_path / "triax_ref.h5"))
+    t1, f1 = _shear(cut, str(tmp_path / "triax_cut.h5"))
+    print(f"N = 2000 resumed vs uninterrupted: peak q/p {t1['peak_q_over_p']:.4f} vs {t0['peak_q_over_p']:.4f}, "
+          f"q/p(0.03) {f1:.4f} vs {f0:.4f}, yield q/p {t1.get('yield_q_over_p')} ± {t1.get('yield_q_over_p_stderr')} "
+          f"vs {t0.get('yield_q_over_p')} ± {t0.get('yield_q_over_p_stderr')}")
+    assert abs(t1["peak_q_over_p"] / t0["peak_q_over_p"] - 1) < RESUME_TOL_N2000["peak_q_over_p"]
+    assert abs(f1 / f0 - 1) < RESUME_TOL_N2000["fixed_q_over_p"]
+    if "yield_q_over_p" in t0 and "yield_q_over_p" in t1:
+        se = (t0["yield_q_over_p_stderr"] ** 2 + t1["yield_q_over_p_stderr"] ** 2) ** 0.5
+        assert abs(t1["yield_q_over_p"] - t0["yield_q_over_p"]) < RESUME_TOL_N2000["yield_se"] * se
+    assert t0["upstream_resumed"] == ""
+    assert t1["upstream_resumed"].startswith(f"compress {cut} resumed at steps [{s1['resumed_at_steps'][0]}]")
