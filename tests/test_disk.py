@@ -267,3 +267,18 @@ def test_the_rerun_after_a_full_disk_removes_the_failed_leftover(small_fs):
     w.finish()
     assert out.exists()
     assert not os.path.exists(f"{out}.part.failed"), os.listdir(out.parent)
+
+
+def test_a_resumed_writer_knows_its_particle_count(tmp_path):
+    """A stage resumed in its confinement, whose first per-particle record (the positions at the
+    shear's start) came after the resume, died with "series 'position' needs the particle count"."""
+    path = str(tmp_path / "t.h5")
+    w = RunWriter(path, "triaxial", {"x": 1})
+    w.write_particles(np.arange(5), np.full(5, 1e-4))
+    w.append("mean_pressure", 10, 0.1, 8e5)
+    w.close()                                   # interrupted
+    w = RunWriter(path, "triaxial", resume=True)
+    w.append("position", 20, 0.2, np.zeros((5, 3)), group="particles")
+    w.finish()
+    with Product(path) as p:
+        assert p.has("position", "particles")

@@ -166,6 +166,9 @@ class RunWriter:
         os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
         if resume and os.path.exists(self.part):
             self._reopen()
+            sph = self.f.get(schema.SPHERES)
+            if self.n is None and sph is not None and "radius" in sph:   # the (N, ...) series of a resumed run
+                self.n = int(sph["radius"].shape[0])
             try:
                 self.f[schema.H5MD].attrs["complete"] = False
             except OSError as e:

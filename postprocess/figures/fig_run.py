@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from postprocess.yieldpoint import peak as PK
 from postprocess.contract import units
 from postprocess.contract.h5md import Product
@@ -60,13 +62,25 @@ def fixed_strain_text(path):
     return f"\n  q/p at ε_q = {FIXED_STRAIN:g} = {y.q / y.p:.4f} (fixed-strain measure, comparable between runs)"
 
 
+def resumed_text(s):
+    """Whether the run or what it was built on was resumed after an interruption (``/summary``
+    ``resumed_at_steps``, ``upstream_resumed``), in words (``""`` if neither was)."""
+    own = [int(x) for x in np.atleast_1d(s.get("resumed_at_steps", []))]
+    up = s.get("upstream_resumed", "")
+    said = ([f"this run at steps {own}"] if own else []) + ([str(up)] if isinstance(up, str) and up else [])
+    if not said:
+        return ""
+    return (f"\n  resumed: {'; '.join(said)} (another realisation than an uninterrupted run, within the "
+            f"resume tolerances of docs/dem.md, \"Reliability\")")
+
+
 def yield_text(path):
     """The yield point and p-holding line of a product's summary."""
     with Product(path) as pr:
         s, prm = pr.summary, pr.parameters
     peak = PK.text(s)
     peak = f"\n  {peak}" if peak else ""
-    peak += fixed_strain_text(path)
+    peak += fixed_strain_text(path) + resumed_text(s)
     if "yield_p" not in s:
         return f"{path}: no yield point recorded ({s.get('stop_reason', '?')}){peak}"
     tag = "" if s.get("yield_reached") else "  [PLATEAU NOT REACHED: partial estimate]"

@@ -395,3 +395,12 @@ def test_run_summary_prints_the_fixed_strain_measure(lab):
     assert f"q/p at ε_q = 0.03 = {y.q / y.p:.4f}" in line
     short = triax_path(lab["runs"], "aniso", 800e3).replace(".h5", "_missing.h5")
     assert fig_run.fixed_strain_text(short) == ""   # no product: no line, no error
+
+
+def test_run_summary_says_when_the_run_or_its_input_was_resumed():
+    """A test on a resumed preparation said nothing of it (upstream_resumed, issue 28 item 8)."""
+    from postprocess.figures import fig_run
+    assert fig_run.resumed_text({"resumed_at_steps": np.array([]), "upstream_resumed": ""}) == ""
+    up = "compress runs/x/compressed.h5 resumed at steps [1200]"
+    line = fig_run.resumed_text({"resumed_at_steps": np.array([5000]), "upstream_resumed": up})
+    assert "resumed: this run at steps [5000]; compress runs/x/compressed.h5 resumed at steps [1200]" in line

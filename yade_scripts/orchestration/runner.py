@@ -420,7 +420,7 @@ def locked(product, cmd, log=None):
         # gets it and checkpoints; we hold the lock until it has exited
         old = {sg: signal.signal(sg, signal.SIG_IGN) for sg in (signal.SIGINT, signal.SIGTERM)}
         try:
-            return _status(child.wait())
+            return _stopped_early(product, child.wait())
         finally:
             for sg, h in old.items():
                 signal.signal(sg, h)
@@ -453,6 +453,16 @@ def _rebuild(product, before):
     print(f"campaign: {product} is out of date ({why or 'make found a prerequisite newer than it'}); rebuilding it",
           file=sys.stderr, flush=True)
     return True
+
+
+def _stopped_early(product, rc):
+    """A stage killed by SIGINT or SIGTERM before it could handle them (while Python and its
+    modules start: the stages handle both from then on) stopped cleanly too: status 130, said."""
+    if rc in (-signal.SIGINT, -signal.SIGTERM):
+        print(f"campaign: {product}: interrupted ({signal.Signals(-rc).name}) while its stage started, before "
+              f"any work; rerun to start it", file=sys.stderr, flush=True)
+        return 130
+    return _status(rc)
 
 
 def _status(rc):

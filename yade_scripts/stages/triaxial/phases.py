@@ -42,6 +42,8 @@ class Confine(Phase):
         g = -self.goal()
         self.st.walls.drive(self.O, (True, True, True), (g, g, g))
         self.start = self.O.iter
+        self.k0 = None   # the checks' clock: its step count at the first tick (below)
+        self.ticks = 0
         if "confine_L0" not in self.st.meta:   # the compressed state's box (kept over a resume)
             faces = self.st.walls.faces(self.O)
             self.st.meta["confine_L0"] = (faces[:, 1] - faces[:, 0]).tolist()
@@ -66,13 +68,19 @@ class Confine(Phase):
         self.err = float(np.max(np.abs(d - cfg.P)) / cfg.P)
         check_finite(self.O, sig)
         n = self.O.iter - self.start
-        if n % (10 * self.every) == 0:
+        # the checks count ticks: n itself on a fresh start, while a scene resumed from a checkpoint
+        # saved between two ticks ticks off the multiples of `every` (n = 9, 19, …: no check ever ran)
+        if self.k0 is None:
+            self.k0 = self.every * round(n / self.every)
+        k = self.k0 + self.ticks * self.every
+        self.ticks += 1
+        if k % (10 * self.every) == 0:
             check_energy(self.O, cfg, st.walls)
-        if (n % (10 * self.every) == 0 and n >= cfg.confine_min_steps and not ramping
+        if (k % (10 * self.every) == 0 and n >= cfg.confine_min_steps and not ramping
                 and self.err < cfg.confine_tol):
             self.confined(n)
         every = cfg.confine_record_every
-        if every and not self.stop_reason and (n - self.every) % every == 0:
+        if every and not self.stop_reason and (k - self.every) % every == 0:
             st.record_confinement()         # the confined state itself: at the end of the phase
         if n > cfg.confine_max_steps:
             raise Instability(f"confinement did not converge in {n} steps: wall stresses "
