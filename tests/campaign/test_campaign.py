@@ -22,6 +22,8 @@ from yade_scripts.orchestration import runner as R
 from yade_scripts.orchestration import slurm as S
 from yade_scripts.orchestration.lock import ProductLock
 
+from fakes import calls
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 TINY = os.path.join(HERE, "tiny.table")
@@ -32,13 +34,6 @@ def _table(tmp_path, text, name="t.table"):
     p = tmp_path / name
     p.write_text(textwrap.dedent(text))
     return str(p)
-
-
-@pytest.fixture
-def in_tmp(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.delenv("RUNS", raising=False)
-    return tmp_path
 
 
 # --- the graph ------------------------------------------------------------------------------
@@ -205,60 +200,8 @@ def test_lines_disagreeing_on_a_prepared_state_are_refused(in_tmp, tmp_path):
 
 # --- the local runner, with a stand-in for make ------------------------------------------------
 
-FAKE_MAKE = r'''#!{py}
-"""Stand-in for make: writes the product of the target the campaign asks for."""
-import json, os, sys, time
-sys.path.insert(0, {root!r})
-from postprocess.contract.units import from_kPa
-from yade_scripts.core import layout
-args = [a for a in sys.argv[1:] if a != "--no-print-directory"]
-while args and args[0] == "-o":
-    args = args[2:]
-target, kv = args[0], dict(a.split("=", 1) for a in args[1:])
-run = layout.Run(kv.get("PACKING", "aniso"), int(kv.get("N", 2000)), int(kv.get("SEED", 1)), kv["MODEL"],
-                 root=kv.get("RUNS", "runs"), preparation=kv.get("PREPARATION", "handover"))
-path = {{"settle": run.settled, "compress": run.compressed}}.get(target, lambda: target)()
-if target == "triaxial":
-    path = run.triaxial(from_kPa(float(kv["P"])), float(kv["I"]))
-if "STUDY_OUT" in kv:   # a setting of the study (the Makefile's $(STUDY_OUT) rule)
-    target, path = "triaxial", kv["STUDY_OUT"]
-t0 = time.time()
-time.sleep(float(os.environ.get("FAKE_SECONDS", "0.6")))
-if target == "triaxial" and kv["P"] == os.environ.get("FAKE_FAIL_P"):
-    print("triaxial: UNSTABLE: kinetic energy grew 1e6x in 100 steps", file=sys.stderr)
-    sys.exit(2)
-os.makedirs(os.path.dirname(path), exist_ok=True)
-if target == "triaxial":
-    import numpy as np
-    from postprocess.contract.writer import RunWriter
-    w = RunWriter(path, kind="triaxial", parameters={{"P": from_kPa(float(kv["P"]))}})
-    w.write_particles(np.arange(2), np.full(2, 1e-4))
-    w.set_box()
-    w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
-              yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001)
-    w.finish()
-else:
-    open(path + ".part", "w").write("x")
-    os.replace(path + ".part", path)
-with open(os.environ["FAKE_LOG"], "a") as fh:
-    fh.write(json.dumps({{"target": path, "start": t0, "end": time.time()}}) + "\n")
-'''
-
-
-@pytest.fixture
-def fake_make(in_tmp):
-    p = in_tmp / "fake_make.py"
-    p.write_text(FAKE_MAKE.format(py=PY, root=ROOT))
-    p.chmod(0o755)
-    os.environ["FAKE_LOG"] = str(in_tmp / "make.jsonl")
-    yield str(p)
-    for k in ("FAKE_LOG", "FAKE_FAIL_P", "FAKE_SECONDS", "FAKE_NOT_REACHED_P"):
-        os.environ.pop(k, None)
-
-
 def _calls(in_tmp):
-    with open(in_tmp / "make.jsonl") as fh:
-        return [json.loads(ln) for ln in fh]
+    return calls(in_tmp)
 
 
 def test_runner_builds_each_state_once_then_lines_concurrently(fake_make, in_tmp):
@@ -548,8 +491,14 @@ def test_runner_stopped_by_sigterm_stops_its_builds_and_reruns(fake_make, in_tmp
         pytest.fail("the runner did not stop within 20 s of SIGTERM:\n" + p.communicate()[0])
     assert p.returncode == 130, out
     assert time.monotonic() - t0 < 25  # the 30 s builds were stopped, not waited for
-    assert "SIGTERM: stopping the running builds" in out and "3 pending" in out
+    assert "SIGTERM: stopping the running builds" in out
     assert not [f for _, _, fs in os.walk(in_tmp / "runs") for f in fs if f.endswith(".lock")]
+    # the runner's table and `make status` say the lines were stopped (they said "pending")
+    assert "3 stopped" in out, out
+    st = subprocess.run([PY, "-m", "yade_scripts.orchestration.campaign", "status", TINY], cwd=in_tmp, env=env,
+                        capture_output=True, text=True, timeout=60)
+    assert st.returncode == 0 and "line   3  stopped" in st.stdout and "3 stopped" in st.stdout, st.stdout
+    assert C.STOPPED_BY_RUNNER in st.stdout
     env["FAKE_SECONDS"] = "0.1"
     r = subprocess.run([PY, "-m", "yade_scripts.orchestration.runner", "table", TINY, "--jobs", "2", "--make", fake_make],
                        cwd=in_tmp, env=env, capture_output=True, text=True, timeout=60)
@@ -574,7 +523,7 @@ def test_cluster_task_stopped_by_sigterm_says_so_and_resumes(fake_make, in_tmp):
     p.send_signal(signal.SIGTERM)  # what SLURM sends before the time limit (--signal=B:TERM@120)
     out = p.communicate(timeout=20)[0]
     assert p.returncode == 1, out
-    assert C.line_state(camp.lines[4]) == ("failed", f"{R.STOPPED} (log {camp.lines[4].node.log})")
+    assert C.line_state(camp.lines[4]) == ("stopped", f"{R.STOPPED} (log {camp.lines[4].node.log})")
     env["FAKE_SECONDS"] = "0.1"
     assert subprocess.run(cmd, cwd=in_tmp, env=env, capture_output=True).returncode == 0
     assert C.line_state(camp.lines[4])[0] == "done"

@@ -173,7 +173,9 @@ def validate_packing(packing, label="packing"):
     if not os.path.exists(packing):
         if packing.endswith(".h5") or os.sep in packing:
             raise ParameterError(f"{what}: no such file; allowed: {', '.join(PACKINGS)} "
-                                 f"or an existing packing product ending in .h5")
+                                 f"or an existing packing product ending in .h5 (make it first: `make crystal "
+                                 f"LATTICE=fcc CELLS=3` writes runs/packings/crystal-fcc-c3.h5; "
+                                 f"yade_scripts/packing/import_xyzr.py converts an x y z r text)")
         raise ParameterError(f"{what} is unknown; allowed: {', '.join(PACKINGS)} "
                              f"or the path of a packing product ending in .h5")
     problem = packing_problem(packing)
@@ -414,9 +416,13 @@ def main(argv=None):
     ap.add_argument("--seed", required=True)
     ap.add_argument("--model", required=True)
     ap.add_argument("--I", required=True)
+    ap.add_argument("--runs", help="RUNS: the output root, checked writable")
     a = ap.parse_args(argv)
     try:
         validate_make(a.P_kPa, a.N, a.packing, a.seed, a.model, a.I)
+        if a.runs is not None:
+            from yade_scripts.core.layout import check_root
+            check_root(a.runs)
     except ParameterError as e:
         print(f"make: bad parameter: {e}", file=sys.stderr)
         return 2
