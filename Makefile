@@ -33,9 +33,15 @@ Q := $(if $(filter-out 0,$(VERBOSE)),,@)
 ##            crystal, which softens after its peak and has no plateau: docs/dem.md)
 ##   PREP     settle+compress (settle, compress, then confine and shear) | none (a PACKING=path.h5
 ##            confined and sheared as it is, checked first: docs/dem.md)   (default settle+compress)
-##   PREPARATION  handover (the load hand-over to 200 kPa, compressed.h5) | dense (the hand-over, then
-##            frictionless to φ_bulk ≥ 0.636, fabric erased; compressed-dense.h5 and triax_..._dense.h5
-##            beside the hand-over's: docs/dem.md)                      (default handover)
+##   PREPARATION  the prepared state (docs/preparations.md; `make states` measures them all):
+##            handover (the load hand-over to 200 kPa, compressed.h5; either packing) | dense (the
+##            hand-over, then frictionless to φ_bulk ≥ 0.636, fabric erased; either packing) | the
+##            corners aniso-loose (= PACKING=aniso handover), aniso-dense, iso-loose, iso-dense
+##            (= PACKING=iso handover) | the fabric series series-r<r> (r the lateral strain ratio:
+##            -0.4 = aniso-dense, 0, 1, 3, -1); a corner or series member sets PACKING
+##            (compressed-<name>.h5, triax_..._<name>.h5 beside the hand-over's) (default handover)
+##   CONSOLIDATION  ramp (the wall goals geometric from the prepared p to P, 10 000 steps per decade)
+##            | step (the goals set to P at once) (triax_..._step.h5; docs/preparations.md) (default ramp)
 ##   ROTATIONS  free | blocked (every sphere's rotations blocked: a verification aid, not physics;
 ##            docs/dem.md)                                              (default free)
 ##   PERIODIC refuse | walls: a PREP=none packing's periodic axes          (default refuse)
@@ -45,7 +51,10 @@ Q := $(if $(filter-out 0,$(VERBOSE)),,@)
 ##   TABLE    yade-batch table for `make batch`        (default yade_scripts/tables/fig8.table)
 P       ?= 800
 N       ?= 2000
-PACKING ?= aniso
+# a corner or series member starts from its own packing (yade_scripts/core/preparations.py: iso-* the
+# Jodrey-Tory cube, every other the Powell deposit); check-params refuses another
+PREPARATION ?= handover
+PACKING ?= $(if $(filter iso-%,$(PREPARATION)),iso,aniso)
 SEED    ?= 1
 MODEL   ?= hertz
 CRYSTAL_PACKING := $(findstring crystal-,$(notdir $(PACKING)))
@@ -53,14 +62,17 @@ I       ?= $(if $(CRYSTAL_PACKING),1e-5,1e-3)
 MAX_STRAIN    ?= $(if $(CRYSTAL_PACKING),0.02)
 RECORD_STRAIN ?= $(if $(CRYSTAL_PACKING),2.5e-4)
 PREP      ?= settle+compress
-PREPARATION ?= handover
+CONSOLIDATION ?= ramp
 ROTATIONS ?= free
 PERIODIC  ?= refuse
 BOUNDARY  ?= walls
 # $(call choice,NAME,allowed values): stop, naming NAME and its allowed values, unless $(NAME) is one
 choice = $(if $(filter 1,$(words $(filter $($(1)),$(2)))),,$(error $(1)=$($(1)) is unknown; allowed: $(2)))
 $(call choice,PREP,settle+compress none)
-$(call choice,PREPARATION,handover dense)
+# the named preparations (yade_scripts/core/preparations.py; tests/test_layout.py checks the two agree)
+PREPARATIONS := handover dense aniso-loose aniso-dense iso-loose iso-dense series-r-0.4 series-r0 series-r1 series-r3 series-r-1
+$(call choice,PREPARATION,$(PREPARATIONS))
+$(call choice,CONSOLIDATION,ramp step)
 ifneq ($(PREPARATION),handover)
 ifneq ($(PREP)/$(BOUNDARY),settle+compress/walls)
 $(error PREPARATION=$(PREPARATION) needs PREP=settle+compress and BOUNDARY=walls (got PREP=$(PREP), BOUNDARY=$(BOUNDARY)); allowed with them: PREPARATION=handover)
@@ -90,7 +102,7 @@ $(if $(shell mkdir -p $(dir $(PACKING)) && PYTHONPATH=$(CURDIR) /usr/bin/python3
 endif
 LAYOUT := $(shell /usr/bin/python3 -m yade_scripts.core.layout make-vars --packing "$(PACKING)" --N "$(N)" \
   --seed "$(SEED)" --model "$(MODEL)" --P-kPa "$(P)" --I "$(I)" --root "$(RUNS)" --boundary "$(BOUNDARY)" --prep "$(PREP)" \
-  --rotations "$(ROTATIONS)" --preparation "$(PREPARATION)" 2>/dev/null)
+  --rotations "$(ROTATIONS)" --preparation "$(PREPARATION)" --consolidation "$(CONSOLIDATION)" 2>/dev/null)
 $(foreach v,$(LAYOUT),$(eval $(firstword $(subst =, ,$(v))) := $(patsubst $(firstword $(subst =, ,$(v)))=%,%,$(v))))
 
 SETUP := .stamps/setup
@@ -215,7 +227,7 @@ COMPRESS_CODE := $(wildcard yade_scripts/stages/compress/*.py)
 TRIAXIAL_CODE := $(wildcard yade_scripts/stages/triaxial/*.py)
 .PHONY: compress compress-dense triaxial triaxial-bench threads-bench prep-bench
 
-compress: check-params $(COMPRESSED) ## the PREPARATION of the settled packing: hand-over to 200 kPa, or dense (φ_box, φ_bulk, ε, Z, p recorded)
+compress: check-params $(COMPRESSED) ## the PREPARATION of the settled packing (φ_box, φ_bulk, ε, Z, p recorded; docs/preparations.md)
 compress-dense: check-params $(MODEL_DIR)/compressed-dense.h5 ## the dense preparation: hand-over, then frictionless to φ_bulk >= 0.636
 
 ifeq ($(BOUNDARY),periodic)
@@ -232,13 +244,14 @@ endif
 # compressed-<end>.h5: the strain-rate compaction (--preparation compaction) ended with the
 # walls at rest (end = walls) or under a stress servo (end = servo): the study's compaction_end
 # knob (docs/dem.md); compressed.h5 above is the load hand-over, a different preparation
-$(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_CORE) | $(SETUP)
+COMPACTION_ENDS := $(MODEL_DIR)/compressed-walls.h5 $(MODEL_DIR)/compressed-servo.h5
+$(COMPACTION_ENDS): $(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_CORE) | $(SETUP)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation compaction --relax $* --out $@
 
-# the dense preparation: the hand-over, then frictionless densification to φ_bulk ≥ 0.636
-# (fabric erased; docs/dem.md, "Preparation")
-$(MODEL_DIR)/compressed-dense.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_CORE) | $(SETUP)
-	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation dense --out $@
+# compressed-<name>.h5: a named preparation other than the hand-over (dense, aniso-dense, iso-loose,
+# series-r<r>; the file carries its product name, yade_scripts/core/preparations.py; docs/preparations.md)
+$(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_CORE) | $(SETUP)
+	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation $* --out $@
 
 SHEAR_ARGS := $(if $(MAX_STRAIN),--max-strain $(MAX_STRAIN)) $(if $(RECORD_STRAIN),--record-strain $(RECORD_STRAIN))
 ifeq ($(PREP),none)
@@ -250,7 +263,8 @@ $(TRIAX).h5: $(PACKING_FILE) $(TRIAXIAL_CODE) yade_scripts/packing/check.py $(DE
 else
 $(TRIAX).h5: $(COMPRESSED) $(TRIAXIAL_CODE) $(DEM_CORE) | $(SETUP)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
-	  --rotations $(ROTATIONS) --boundary $(BOUNDARY) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
+	  --consolidation $(CONSOLIDATION) --rotations $(ROTATIONS) --boundary $(BOUNDARY) --out $@ \
+	  $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
 endif
 
 $(TRIAX).json: $(TRIAX).h5
@@ -262,9 +276,9 @@ $(TRIAX).png: $(TRIAX).h5 postprocess/figures/fig_run.py
 .PHONY: check-params
 # the first prerequisite of settle, compress and triaxial: make builds prerequisites in order,
 # so a bad value stops make before it looks for a rule (serial make; -j may race it)
-check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I before any stage runs
+check-params: | $(SETUP) ## validate P, N, PACKING, SEED, MODEL, I, PREPARATION, CONSOLIDATION before any stage runs
 	@$(PY) -m yade_scripts.scene.params --P-kPa "$(P)" --N "$(N)" --packing "$(PACKING)" --seed "$(SEED)" \
-	  --model "$(MODEL)" --I "$(I)"
+	  --model "$(MODEL)" --I "$(I)" --preparation "$(PREPARATION)" --consolidation "$(CONSOLIDATION)"
 
 triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at constant p (HDF5, PNG, JSON); prints the yield point and the peak
 	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5

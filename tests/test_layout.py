@@ -4,7 +4,7 @@ import subprocess
 
 import pytest
 
-from yade_scripts.core import layout
+from yade_scripts.core import layout, preparations
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -80,10 +80,27 @@ def test_makefile_defaults_are_the_layouts():
     d = layout.DEFAULTS
     # I may depend on the packing ($(if ...,crystal's,default)): its default is the last branch
     assert float(got["P"]) * 1e3 == d["P"] and float(got["I"].rstrip(")").split(",")[-1]) == d["I"]
-    assert got["PACKING"] == d["packing"] and int(got["N"]) == d["N"] and int(got["SEED"]) == d["seed"]
+    # PACKING depends on the preparation ($(if ...,iso,default)): its default is the last branch
+    assert got["PACKING"].rstrip(")").split(",")[-1] == d["packing"]
+    assert int(got["N"]) == d["N"] and int(got["SEED"]) == d["seed"]
     assert got["MODEL"] == d["model"]
-    for var, key in (("BOUNDARY", "boundary"), ("PREP", "prep"), ("PREPARATION", "preparation")):
+    for var, key in (("BOUNDARY", "boundary"), ("PREP", "prep"), ("PREPARATION", "preparation"),
+                     ("CONSOLIDATION", "consolidation")):
         assert got[var] == d[key]
+
+
+def test_makefile_preparations_are_the_registrys():
+    """The Makefile's PREPARATIONS list is :data:`yade_scripts.core.preparations.NAMES`, and its
+    default PACKING for each is the packing the preparation starts from."""
+    import re
+    text = open(os.path.join(ROOT, "Makefile")).read()
+    listed = re.search(r"^PREPARATIONS := (.*)$", text, re.M).group(1).split()
+    assert tuple(listed) == preparations.NAMES
+    rule = re.search(r"^PACKING \?= \$\(if \$\(filter (\S+),\$\(PREPARATION\)\),(\w+),(\w+)\)$", text, re.M)
+    pattern, hit, other = rule.groups()
+    for p in preparations.PREPARATIONS.values():
+        made = hit if p.name.startswith(pattern.rstrip("%")) else other
+        assert p.packing in (None, made), p.name
 
 
 def test_preparations_never_share_a_product():

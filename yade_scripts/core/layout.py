@@ -8,13 +8,18 @@ A run is identified by what went into it, and its folder says so::
         <model>[-<prep>]/settled.h5                           settle
         <model>[-<prep>]/compressed[-<end>].h5                compress (end: the model's default
                                                               compaction end is unnamed)
-        <model>[-<prep>]/compressed-dense.h5                  the dense preparation (PREPARATION=dense)
-        <model>[-<prep>]/triax_P<kPa>_I<I>.h5 (.json, .png)   triaxial of the hand-over state
-        <model>[-<prep>]/triax_P<kPa>_I<I>_dense.h5           triaxial of the dense state
-        <model>[-<prep>]/triax_P<kPa>_I<I>[_dense]_rotations-blocked.h5   the same with the rotations blocked
+        <model>[-<prep>]/compressed-<name>.h5                 a named preparation (PREPARATION=<name>:
+                                                              dense, aniso-dense, iso-loose, series-r<r>)
+        <model>[-<prep>]/triax_P<kPa>_I<I>.h5 (.json, .png)   triaxial of the hand-over state, ramped to P
+        <model>[-<prep>]/triax_P<kPa>_I<I>_<name>.h5          triaxial of a named preparation's state
+        <model>[-<prep>]/triax_P<kPa>_I<I>[_<name>][_step][_rotations-blocked].h5   the same confined
+                                                              by a step to P (CONSOLIDATION=step), with
+                                                              the rotations blocked
 
-The settled heap is shared by both preparations (the dense one starts from the same
-hand-over); every product after it carries the preparation's name unless it is the default.
+The settled heap is shared by every preparation of its packing (they all start from the same
+heap); every product after it carries the preparation's product name
+(:mod:`yade_scripts.core.preparations`) unless it is the hand-over's: ``aniso-loose`` and
+``iso-dense`` are the hand-over of their packing and share its products.
 
 Parameter values are written in one canonical form (:func:`fmt_kPa`, :func:`fmt_I`), so
 ``P=800`` and ``P=800.0``, ``I=0.001`` and ``I=1e-3`` name the same product. A user's
@@ -33,6 +38,7 @@ import sys
 from dataclasses import dataclass
 
 from postprocess.contract import units
+from yade_scripts.core import preparations
 from yade_scripts.core.errors import ParameterError
 
 #: boundary conditions of the DEM cell (``BOUNDARY=``); the first is the default
@@ -40,8 +46,11 @@ BOUNDARIES = ("walls", "periodic")
 #: preparations of the tested state (``PREP=``); the first is the default (settle, then compress)
 PREPS = ("settle+compress", "none")
 #: named preparations of the compressed state (``PREPARATION=``, table column ``preparation``); the
-#: first is the default: the load hand-over, or the hand-over then frictionless densification
-PREPARATIONS = ("handover", "dense")
+#: first is the default, the load hand-over (:mod:`yade_scripts.core.preparations`)
+PREPARATIONS = preparations.NAMES
+#: the isotropic loading from the prepared state to P (``CONSOLIDATION=``, table column
+#: ``consolidation``); the first is the default: a geometric ramp, or a step of the wall goals
+CONSOLIDATIONS = ("ramp", "step")
 #: the spheres' rotations (``ROTATIONS=``); blocked is a verification aid (docs/dem.md), in its own folder
 ROTATIONS = ("free", "blocked")
 #: named packings and their generator modules
@@ -51,7 +60,8 @@ DEFAULT_ROOT = "runs"
 #: a run's parameters when a table cell says ``*`` or a make variable is not given (SI: P in
 #: Pa); the Makefile's ``VAR ?= value`` lines say the same (``tests/test_layout.py`` checks)
 DEFAULTS = {"P": 800e3, "I": 1e-3, "packing": "aniso", "N": 2000, "seed": 1, "model": "hertz",
-            "boundary": BOUNDARIES[0], "prep": PREPS[0], "preparation": PREPARATIONS[0]}
+            "boundary": BOUNDARIES[0], "prep": PREPS[0], "preparation": PREPARATIONS[0],
+            "consolidation": CONSOLIDATIONS[0]}
 
 
 def fmt_kPa(P):
@@ -95,13 +105,17 @@ class Run:
     rotations : str
         One of :data:`ROTATIONS`.
     preparation : str
-        One of :data:`PREPARATIONS` (``dense`` needs ``prep = settle+compress`` and walls).
+        One of :data:`PREPARATIONS` (all but ``handover`` need ``prep = settle+compress`` and
+        walls; a corner or series member its own packing).
+    consolidation : str
+        One of :data:`CONSOLIDATIONS`: how the triaxial test loads the prepared state to P.
 
     Raises
     ------
     ValueError
-        A preparation that is not one of :data:`PREPARATIONS`, or ``dense`` with a state that
-        is not settled and compressed between walls, naming ``PREPARATION``.
+        A preparation that is not one of :data:`PREPARATIONS`, or one that does not fit the
+        packing, ``prep`` or ``boundary`` (naming ``PREPARATION``); a consolidation that is not
+        one of :data:`CONSOLIDATIONS` (naming ``CONSOLIDATION``).
     """
 
     packing: str = "aniso"
@@ -113,9 +127,11 @@ class Run:
     root: str = DEFAULT_ROOT
     rotations: str = ROTATIONS[0]
     preparation: str = PREPARATIONS[0]
+    consolidation: str = CONSOLIDATIONS[0]
 
     def __post_init__(self):
-        check_preparation(self.preparation, self.prep, self.boundary)
+        check_preparation(self.preparation, self.prep, self.boundary, self.packing)
+        check_consolidation(self.consolidation)
 
     @property
     def user(self):
@@ -150,23 +166,28 @@ class Run:
         study's knob; never the preparation's own product)."""
         if end is not None:
             return os.path.join(self.model_dir(), f"compressed-{end}.h5")
-        if self.preparation != PREPARATIONS[0]:
-            return os.path.join(self.model_dir(), f"compressed-{self.preparation}.h5")
+        product = preparations.get(self.preparation).product
+        if product != PREPARATIONS[0]:
+            return os.path.join(self.model_dir(), f"compressed-{product}.h5")
         return os.path.join(self.model_dir(), "compressed.h5")
 
     def triaxial(self, P, I):
         """The triaxial product at mean pressure ``P`` [Pa] and inertial number ``I`` (the
-        prepared state is shared: rotations matter from the confinement on); a preparation other
-        than the default is named in the file name, so the two never share a product."""
-        tail = "" if self.preparation == PREPARATIONS[0] else f"_{self.preparation}"
+        prepared state is shared: the consolidation and the rotations matter from the
+        confinement on); a preparation or consolidation other than the default is named in the
+        file name, so two of them never share a product."""
+        product = preparations.get(self.preparation).product
+        tail = "" if product == PREPARATIONS[0] else f"_{product}"
+        if self.prep == PREPS[0] and self.consolidation != CONSOLIDATIONS[0]:
+            tail += f"_{self.consolidation}"
         tail += "" if self.rotations == ROTATIONS[0] else f"_rotations-{self.rotations}"
         return os.path.join(self.model_dir(), f"triax_P{fmt_kPa(P)}_I{fmt_I(I)}{tail}.h5")
 
     @classmethod
     def from_row(cls, row, root=DEFAULT_ROOT):
         """The run of an evaluated table row (columns packing, N, seed, model[, boundary, prep,
-        preparation])."""
-        keys = ("packing", "N", "seed", "model", "boundary", "prep", "preparation")
+        preparation, consolidation])."""
+        keys = ("packing", "N", "seed", "model", "boundary", "prep", "preparation", "consolidation")
         kw = {k: row[k] for k in keys if k in row and row[k] is not None}
         for k in ("N", "seed"):
             if k in kw:
@@ -174,11 +195,13 @@ class Run:
         return cls(root=root, **kw)
 
 
-def check_preparation(preparation, prep=PREPS[0], boundary=BOUNDARIES[0]):
-    """``preparation`` if it is one of :data:`PREPARATIONS` and fits ``prep`` and ``boundary``.
+def check_preparation(preparation, prep=PREPS[0], boundary=BOUNDARIES[0], packing=None):
+    """``preparation`` if it is one of :data:`PREPARATIONS` and fits ``prep``, ``boundary`` and ``packing``.
 
-    The dense preparation densifies a settled heap between walls: a packing tested as it is
-    (``PREP=none``) has no preparation, and the periodic cell compacts its sample its own way.
+    Every preparation but the hand-over prepares a settled heap between walls: a packing tested
+    as it is (``PREP=none``) has no preparation, and the periodic cell compacts its sample its
+    own way. A corner or a series member starts from its own named packing
+    (:func:`yade_scripts.core.preparations.check_packing`); ``packing`` None skips that check.
 
     Raises
     ------
@@ -189,8 +212,26 @@ def check_preparation(preparation, prep=PREPS[0], boundary=BOUNDARIES[0]):
         raise ParameterError(f"PREPARATION={preparation!r} is unknown; allowed: {', '.join(PREPARATIONS)}")
     if preparation != PREPARATIONS[0] and (prep != PREPS[0] or boundary != BOUNDARIES[0]):
         raise ParameterError(f"PREPARATION={preparation} needs PREP={PREPS[0]} and BOUNDARY={BOUNDARIES[0]} "
-                         f"(got PREP={prep}, BOUNDARY={boundary}); allowed with them: PREPARATION={PREPARATIONS[0]}")
+                             f"(got PREP={prep}, BOUNDARY={boundary}); allowed with them: "
+                             f"PREPARATION={PREPARATIONS[0]}")
+    if packing is not None:
+        preparations.check_packing(preparation, packing)
     return preparation
+
+
+def check_consolidation(consolidation):
+    """``consolidation`` if it is one of :data:`CONSOLIDATIONS`. A packing tested as it is
+    (``PREP=none``) has no prepared pressure to ramp from: it is confined by a step whatever
+    ``consolidation`` says, and its product names none (its folder ``<model>-none`` is its own).
+
+    Raises
+    ------
+    yade_scripts.core.errors.ParameterError
+        Naming ``CONSOLIDATION`` and its allowed values.
+    """
+    if consolidation not in CONSOLIDATIONS:
+        raise ParameterError(f"CONSOLIDATION={consolidation!r} is unknown; allowed: {', '.join(CONSOLIDATIONS)}")
+    return consolidation
 
 
 def make_vars(run, P, I):
@@ -226,13 +267,14 @@ def main(argv=None):
     ap.add_argument("--prep", default=PREPS[0])
     ap.add_argument("--rotations", default=ROTATIONS[0])
     ap.add_argument("--preparation", default=PREPARATIONS[0])
+    ap.add_argument("--consolidation", default=CONSOLIDATIONS[0])
     ap.add_argument("--P-kPa", default="800")
     ap.add_argument("--I", default="1e-3")
     ap.add_argument("--root", default=os.environ.get("RUNS") or DEFAULT_ROOT)
     a = ap.parse_args(argv)
     try:
         run = Run(a.packing, _integer(a.N), _integer(a.seed), a.model, a.boundary, a.prep, a.root, a.rotations,
-                  a.preparation)
+                  a.preparation, a.consolidation)
         P, I = units.from_kPa(float(a.P_kPa)), float(a.I)
         if a.what == "make-vars":
             print(" ".join(f"{k}={v}" for k, v in make_vars(run, P, I).items()))

@@ -16,11 +16,13 @@ law class identifies it in a loaded scene:
     ``G* = G/(2(2−ν))``), Coulomb slip at ``|F_t| = μ F_n``. So the material gets
     ``poisson = ν = 0.2``.
 ``"linear"`` — ``Ip2_FrictMat_FrictMat_FrictPhys`` + ``Law2_ScGeom_FrictPhys_CundallStrack``
-    (the paper's "spring-dashpot" without dashpot: damping is NewtonIntegrator's).
-    ``k_n = 2 E R_1 R_2/(R_1 + R_2)`` and ``k_t = poisson · k_n``: here ``poisson`` is
-    the stiffness *ratio* k_t/k_n, not ν. The material gets ``poisson =
-    2(1−ν)/(2−ν) = 0.889``, the ratio of the Mindlin to the Hertz stiffness, so both
-    models share G, ν through k_t/k_n, and μ.
+    (the paper's DEM law, its Sec. III's "Spring-Dashpot", without dashpot: damping is
+    NewtonIntegrator's). ``k_n = 2 E R_1 R_2/(R_1 + R_2)`` and ``k_t = poisson · k_n``: here
+    ``poisson`` is the stiffness *ratio* k_t/k_n, not ν. The material gets ``poisson =
+    2(1−ν)/(2−ν) = 0.889``, the ratio of the Mindlin to the Hertz stiffness, and ``young`` =
+    :func:`linear_young` (1.69 GPa), the value at which k_n equals Hertz's tangent normal
+    stiffness of the mean contact of an isotropic packing at :data:`LINEAR_MATCH_PRESSURE`
+    (800 kPa): so both laws have the same contact stiffnesses there, and μ.
 
 The time-step rule is the same for both (:func:`timestepper`): YADE's
 ``GlobalStiffnessTimeStepper`` at ``dt_safety`` × the critical step, capped by
@@ -55,6 +57,44 @@ class Material:
 #: the paper's glass beads
 GLASS = Material()
 
+#: the pressure at which the linear law's k_n equals Hertz's tangent k_n of the mean contact [Pa]:
+#: the paper's Figs. 5-6 and ``make triaxial``'s P; the campaign's 100-5000 kPa lie within a
+#: factor 8 of it, where the Hertz stiffness differs from it by at most 2 (∝ p^(1/3))
+LINEAR_MATCH_PRESSURE = 800e3
+#: Z φ of the isotropic packing the match assumes (Z ≈ 4.5 contacts per sphere, φ ≈ 0.62: the
+#: prepared states, docs/preparations.md); it enters as its cube root (±10 % → ∓3 % in k_n)
+LINEAR_MATCH_ZPHI = 2.8
+
+
+def mean_contact_force(p, d, zphi=LINEAR_MATCH_ZPHI):
+    """Mean normal contact force [N] of an isotropic packing of spheres of diameter ``d`` [m] at
+    mean stress ``p`` [Pa] with Z φ = ``zphi``: p = (1/3V) Σ f d over N Z/2 contacts of branch
+    length d, N/V = 6φ/(π d³), so f = π d² p/(Z φ)."""
+    return math.pi * d * d * p / zphi
+
+
+def hertz_normal_stiffness(f, d, material=GLASS):
+    """Hertz's tangent normal stiffness dF/dδ [N/m] of two equal spheres of diameter ``d`` [m]
+    carrying the normal force ``f`` [N]: F = (4/3) E* √R* δ^{3/2} with E* = E/(2(1 − ν²)),
+    R* = d/4, so k_n = 2 E* √(R* δ) = (3/2) F/δ = (6 E*² R* F)^{1/3}."""
+    e_star = material.young / (2.0 * (1.0 - material.nu ** 2))
+    return (6.0 * e_star ** 2 * (d / 4.0) * f) ** (1.0 / 3.0)
+
+
+def linear_young(material=GLASS, p=LINEAR_MATCH_PRESSURE, zphi=LINEAR_MATCH_ZPHI):
+    """FrictMat ``young`` [Pa] of the linear law: the E at which its k_n = E d/2 (two equal
+    spheres of diameter d, ``Ip2_FrictMat_FrictMat_FrictPhys``) equals
+    :func:`hertz_normal_stiffness` of :func:`mean_contact_force` at ``p`` [Pa].
+
+    Closed form (d cancels: the stiffness number κ = k_n/(p d) is the same for every size)::
+
+        E_lin = 2 κ p,   κ = (3π/(2 Z φ))^{1/3} (E*/p)^{2/3}
+
+    1.69 GPa for the glass beads at 800 kPa (κ = 1058), 24 times softer than E = 40.8 GPa.
+    """
+    d = 1.0     # any diameter: the ratio k_n/d does not depend on it
+    return 2.0 * hertz_normal_stiffness(mean_contact_force(p, d, zphi), d, material) / d
+
 
 @dataclass(frozen=True)
 class ContactModel:
@@ -83,6 +123,10 @@ class ContactModel:
     def poisson_parameter(self, nu=GLASS.nu):
         """FrictMat ``poisson`` for this model: ν (hertz) or k_t/k_n = 2(1−ν)/(2−ν) (linear)."""
         return nu if self.name == "hertz" else 2.0 * (1.0 - nu) / (2.0 - nu)
+
+    def young_parameter(self, material=GLASS):
+        """FrictMat ``young`` for this model [Pa]: E = 2G(1 + ν) (hertz) or :func:`linear_young` (linear)."""
+        return material.young if self.name == "hertz" else linear_young(material)
 
     def functors(self, verlet=-0.15, beta=0.0):
         """``(collider, InteractionLoop)`` of this model.
@@ -136,8 +180,8 @@ def add_materials(O, model, material=GLASS):
     YADE takes the smaller friction angle of the two materials of a contact).
     """
     yade = import_yade()
-    pois = get(model).poisson_parameter(material.nu)
-    kw = dict(young=material.young, poisson=pois, density=material.density)
+    m = get(model)
+    kw = dict(young=m.young_parameter(material), poisson=m.poisson_parameter(material.nu), density=material.density)
     glass = O.materials.append(yade.FrictMat(frictionAngle=math.atan(material.mu), label="glass", **kw))
     wall = O.materials.append(yade.FrictMat(frictionAngle=0.0, label="wall", **kw))
     return glass, wall
@@ -146,20 +190,32 @@ def add_materials(O, model, material=GLASS):
 def use(O, model):
     """Make a loaded scene's materials and contacts those of ``model``.
 
-    The materials get the model's ``poisson`` (:meth:`ContactModel.poisson_parameter`); if
-    the scene ran with the other model its contacts (whose physics objects belong to that
-    model) are dropped and recreated by the collider at the next step.
+    The materials get the model's ``poisson`` (:meth:`ContactModel.poisson_parameter`) and
+    ``young`` (:meth:`ContactModel.young_parameter`); if the scene ran with the other model
+    its contacts (whose physics objects belong to that model) are dropped and recreated by the
+    collider at the next step.
 
     Returns
     -------
     bool
         True if the contacts were dropped.
+
+    Raises
+    ------
+    ParameterError
+        A scene of this model whose material has another ``young``: its contacts hold the
+        stiffness of that one (a linear state made before the linear law was matched to Hertz).
     """
-    pois = get(model).poisson_parameter()
+    cm = get(model)
+    pois, young = cm.poisson_parameter(), cm.young_parameter()
+    old = loaded(O)
     for m in O.materials:
         if m.__class__.__name__ == "FrictMat":
-            m.poisson = pois
-    old = loaded(O)
+            if old == model and not math.isclose(m.young, young, rel_tol=1e-9):
+                raise ParameterError(f"MODEL={model}: the loaded scene's material has young = {m.young:.4g} Pa, the "
+                                     f"model's is {young:.4g} Pa (yade_scripts/scene/models.py); its contacts "
+                                     f"keep the old stiffness: remove the state and its settled.h5 and remake them")
+            m.poisson, m.young = pois, young
     if old is not None and old != model:
         O.interactions.clear()
         return True

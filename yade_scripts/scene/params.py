@@ -21,6 +21,7 @@ import numpy as np
 from postprocess.contract import schema
 from postprocess.contract.h5md import SchemaError, open_h5, validate
 from postprocess.contract.units import from_kPa
+from yade_scripts.core import layout, preparations
 from yade_scripts.core.errors import ParameterError  # noqa: F401  (the front doors' error, re-exported)
 from yade_scripts.scene import models
 
@@ -53,6 +54,22 @@ RANGES = {
                    "and slow walls that lag their goals erase the fabric (docs/dem.md)"),
     "phi_bulk_target": (0.55, 0.66, "1", "bulk solid fraction of the dense preparation; frictionless "
                         "spheres jam at ≈ 0.64 (random close packing)"),
+    "strain_ratio": (-3.0, 20.0, "1", "lateral / vertical strain rate of the strain route's densification "
+                     "(compression-positive, at a fixed volumetric rate: r < −1/2 moves the vertical walls out); "
+                     "beyond −3 and 20 the ratio only adds a lateral (vertical) rate of its own sign"),
+    "strain_mu": (0.0, 1.0, "1", "friction coefficient during the strain route's densification (0: docs/"
+                  "preparations.md; 0.05 already lets the packing jam at several MPa and unload its fabric)"),
+    "strain_inertial_number": (1.0e-5, 1.0e-2, "1", "volumetric inertial number of the strain route's densification "
+                               "at p_handover; above 1e-2 it is a shock, below 1e-5 it never ends"),
+    "strain_p_cap": (1.0e4, 1.0e7, "Pa", "mean wall stress at which the strain route's densification rate has "
+                     "fallen to its floor (rate × max(floor, 1 − p/p_cap))"),
+    "strain_throttle_min": (0.01, 1.0, "1", "floor of the strain route's rate throttle (1: no throttle)"),
+    "iso_steps": (100, 1_000_000, "1", "steps of the geometric ramp of the wall goals to p_handover after the "
+                  "strain route's densification; fewer than 100 is an impact"),
+    "ramp_steps_per_decade": (100, 1_000_000, "steps", "the consolidation ramp's steps per decade of pressure: "
+                              "fewer than 100 is a step (the servo itself needs ~50), more than 10⁶ never ends"),
+    "loose_phi": (0.30, 0.60, "1", "box solid fraction the loose route dilates the packing to (a gas: below the "
+                  "frictional jamming fraction; φ_box 0.30 is a dilation by 1.25 of a walled 0.57)"),
 }
 
 #: default deviatoric-strain limit of the shear. The q_T plateau onset moves out with the
@@ -318,8 +335,37 @@ def validate_compress(phi_target=0.64, mu_compaction=0.0, inertial_number=1e-3, 
             "p_cap": _in_range("P", p_cap), "relax": validate_choice("relax", relax, COMPACTION_ENDS)}
 
 
-#: preparations of the compressed state (yade_scripts/stages/compress/, docs/dem.md "Preparation")
-PREPARATIONS = ("handover", "dense", "compaction")
+#: preparations of the compressed state (yade_scripts/stages/compress/, docs/preparations.md): the named
+#: preparations (:mod:`yade_scripts.core.preparations`) and the strain-rate compaction
+PREPARATIONS = preparations.NAMES + ("compaction",)
+#: how the triaxial test loads the prepared state to P (the first the default; docs/preparations.md)
+CONSOLIDATIONS = layout.CONSOLIDATIONS
+
+
+def validate_knobs(labels=None, **values):
+    """Check knobs of :data:`RANGES` by name (SI; None skipped); return them as a dict.
+
+    A knob whose range is in steps must be a whole number.
+    """
+    out = {}
+    for name, v in values.items():
+        if v is None:
+            continue
+        if name.endswith(("steps", "per_decade")) and (
+                isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v)):
+            raise ParameterError(f"{_label(name, labels)}={v!r} must be a whole number of steps")
+        out[name] = _in_range(name, v, label=_label(name, labels))
+    return out
+
+
+def validate_strain_ratio(r, label="strain_ratio"):
+    """The strain route's lateral strain ratio: in :data:`RANGES` and away from −1/2, where the
+    volume does not change and the walls would have to move infinitely fast."""
+    v = _in_range("strain_ratio", r, label=label)
+    if abs(1.0 + 2.0 * v) < 0.1:
+        raise ParameterError(f"{label}={r!r}: allowed |1 + 2 {label}| ≥ 0.1 (at {label} = −1/2 the "
+                             f"densification changes no volume: the vertical rate ε̇_v/(1 + 2r) diverges)")
+    return v
 
 
 def validate_preparation(preparation, p_handover, load_steps, fade_steps, wall_speed, phi_bulk_target,
@@ -374,14 +420,20 @@ def validate_scene(box_size, radii, solid_fraction=None):
     return phi
 
 
-def validate_make(P_kPa, N, packing, seed, model, I):
+def validate_make(P_kPa, N, packing, seed, model, I, preparation=preparations.DEFAULT, consolidation="ramp"):
     """Check make's variables as typed (strings; P in kPa); messages name P, N, PACKING, ...
+
+    ``preparation`` must be a named preparation that starts from ``packing``
+    (:func:`yade_scripts.core.preparations.check_packing`), ``consolidation`` one of
+    :data:`CONSOLIDATIONS`.
 
     Returns
     -------
     dict
         The values in SI (:func:`validate_triaxial`).
     """
+    validate_choice("CONSOLIDATION", consolidation, CONSOLIDATIONS)
+    preparations.check_packing(preparation, packing)
 
     lo, hi = RANGES["P"][0] / 1e3, RANGES["P"][1] / 1e3
     try:
@@ -414,9 +466,11 @@ def main(argv=None):
     ap.add_argument("--seed", required=True)
     ap.add_argument("--model", required=True)
     ap.add_argument("--I", required=True)
+    ap.add_argument("--preparation", default=preparations.DEFAULT)
+    ap.add_argument("--consolidation", default=CONSOLIDATIONS[0])
     a = ap.parse_args(argv)
     try:
-        validate_make(a.P_kPa, a.N, a.packing, a.seed, a.model, a.I)
+        validate_make(a.P_kPa, a.N, a.packing, a.seed, a.model, a.I, a.preparation, a.consolidation)
     except ParameterError as e:
         print(f"make: bad parameter: {e}", file=sys.stderr)
         return 2

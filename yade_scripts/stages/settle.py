@@ -296,7 +296,7 @@ class SettleStage(Stage):
                    g_scale=float(cfg.g_scale), packing=packing_name(pk["parameters"]),
                    packing_file=os.path.abspath(cfg.packing), packing_hash=layout.content_hash(cfg.packing),
                    phi_packing=float(pk["summary"].get("phi_box", np.nan)),
-                   yade_version=yade_version(), G=m.G, nu=m.nu, mu=m.mu, density=m.density, young=m.young,
+                   yade_version=yade_version(), G=m.G, nu=m.nu, mu=m.mu, density=m.density, young=models.get(cfg.model).young_parameter(m),
                    poisson_parameter=models.get(cfg.model).poisson_parameter(), n_particles=len(s["sphere_ids"]))
         for k in ("N", "seed", "algorithm", "D_mean", "size_spread"):
             if k in pk["parameters"]:

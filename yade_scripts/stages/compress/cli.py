@@ -24,19 +24,21 @@ def add_arguments(ap):
     ap.add_argument("--out", required=True, help="compressed product .h5")
     ap.add_argument("--model", default=models.DEFAULT, help=" | ".join(models.NAMES))
     ap.add_argument("--phi-target", type=float, default=0.64)
-    ap.add_argument("--mu-compaction", type=float, default=0.0,
-                    help="friction coefficient during compaction (restored afterwards)")
+    ap.add_argument("--mu-compaction", type=float, default=None,
+                    help="friction coefficient during compaction (restored afterwards; default 0, the loose "
+                         "route's 0.2)")
     ap.add_argument("--I", dest="inertial_number", type=float, default=1e-3,
                     help="inertial number at p_cap setting the compaction strain rate")
-    ap.add_argument("--p-cap-kPa", type=float, default=50.0,
-                    help="stop compaction at this mean pressure if phi_target is out of reach [kPa]")
+    ap.add_argument("--p-cap-kPa", type=float, default=None,
+                    help="stop compaction at this mean pressure if phi_target is out of reach [kPa] (default 50, "
+                         "the loose route's p_handover)")
     ap.add_argument("--creep-strain", type=float, default=0.07,
                     help="compaction limit after p first reaches p_cap/2, as nominal volumetric strain")
     ap.add_argument("--relax", default=None,
                     help="end of compaction: walls (at rest, fixed volume) | servo (stress-controlled at p_cap); "
                          "default walls for hertz, servo for linear")
     ap.add_argument("--preparation", default="handover", help=" | ".join(PRM.PREPARATIONS) +
-                    " (default handover: walls loaded under gravity, gravity faded; docs/dem.md)")
+                    " (default handover: walls loaded under gravity, gravity faded; docs/preparations.md)")
     ap.add_argument("--p-handover-kPa", type=float, default=200.0,
                     help="wall stress of the hand-over and of the compressed state [kPa]")
     ap.add_argument("--load-steps", type=int, default=CompressConfig.load_steps,
@@ -45,6 +47,21 @@ def add_arguments(ap):
     ap.add_argument("--wall-speed", type=float, default=1.0, help="TriaxialStressController max_vel [m/s]")
     ap.add_argument("--phi-bulk-target", type=float, default=0.636,
                     help="bulk solid fraction the dense preparation densifies to (frictionless)")
+    ap.add_argument("--strain-ratio", type=float, default=None,
+                    help="strain route: lateral / vertical strain rate (compression-positive; default the "
+                         "preparation's)")
+    ap.add_argument("--strain-mu", type=float, default=CompressConfig.strain_mu,
+                    help="strain route: friction while densifying")
+    ap.add_argument("--strain-I", type=float, default=CompressConfig.strain_inertial_number,
+                    help="strain route: volumetric inertial number at p_handover setting the rate")
+    ap.add_argument("--strain-p-cap-kPa", type=float, default=units.kPa(CompressConfig.strain_p_cap),
+                    help="strain route: the rate is scaled by max(floor, 1 - p/p_cap) [kPa]")
+    ap.add_argument("--strain-throttle-min", type=float, default=CompressConfig.strain_throttle_min,
+                    help="strain route: the floor of the rate's scale")
+    ap.add_argument("--iso-steps", type=int, default=CompressConfig.iso_steps,
+                    help="strain route: steps of the geometric ramp of the goals to p_handover")
+    ap.add_argument("--loose-phi", type=float, default=CompressConfig.loose_phi,
+                    help="loose route: box solid fraction of the dilated packing")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -54,11 +71,15 @@ def add_arguments(ap):
 def config(a):
     """The validated :class:`CompressConfig` of the parsed arguments ``a`` (kPa → Pa)."""
     return CompressConfig(a.settled, a.out, a.model, phi_target=a.phi_target, mu_compaction=a.mu_compaction,
-                          inertial_number=a.inertial_number, p_cap=units.from_kPa(a.p_cap_kPa),
+                          inertial_number=a.inertial_number,
+                          p_cap=None if a.p_cap_kPa is None else units.from_kPa(a.p_cap_kPa),
                           dt_safety=a.dt_safety, damping=a.damping, creep_strain=a.creep_strain,
                           relax=a.relax, preparation=a.preparation, p_handover=units.from_kPa(a.p_handover_kPa),
                           load_steps=a.load_steps, fade_steps=a.fade_steps, wall_speed=a.wall_speed,
-                          phi_bulk_target=a.phi_bulk_target).validate()
+                          phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
+                          strain_inertial_number=a.strain_I, strain_p_cap=units.from_kPa(a.strain_p_cap_kPa),
+                          strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps,
+                          loose_phi=a.loose_phi).validate()
 
 
 def main(argv=None):

@@ -3,8 +3,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from yade_scripts.core import preparations
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
+
+#: the strain-rate compaction's friction and pressure cap, and the loose route's (docs/preparations.md)
+ROUTE_DEFAULTS = {"compaction": {"mu_compaction": 0.0, "p_cap": 50e3},
+                  "loose": {"mu_compaction": 0.2, "p_cap": None}}
 
 
 @dataclass(frozen=True)
@@ -22,12 +27,14 @@ class CompressConfig:
         Contact model (:mod:`yade_scripts.scene.models`).
     phi_target : float
         Solid fraction to reach.
-    mu_compaction : float
-        Friction coefficient during compaction (restored to the material's afterwards).
+    mu_compaction : float or None
+        Friction coefficient during compaction (restored to the material's afterwards); None:
+        the route's (:data:`ROUTE_DEFAULTS`).
     inertial_number : float
         Sets the strain rate ε̇ = I sqrt(p_cap/ρ)/d.
-    p_cap : float
-        Pressure at which compaction stops if φ_target is not reached [Pa].
+    p_cap : float or None
+        Pressure at which compaction stops if φ_target is not reached [Pa]; None: the route's
+        (the loose route's is ``p_handover``).
     dt_safety : float
         GlobalStiffnessTimeStepper safety coefficient.
     damping : float
@@ -52,15 +59,31 @@ class CompressConfig:
         Raise :class:`~yade_scripts.stages.skeleton.Instability` if the final state is no contact
         network (coordination < 2): a gas is no input for the triaxial stage.
         False for preparation steps whose output is compressed again (test stand-ins).
+    preparation : str
+        A named preparation (:data:`yade_scripts.core.preparations.NAMES`) or ``"compaction"``.
+    strain_ratio : float or None
+        The strain route's lateral strain ratio r = ε̇_lateral/ε̇_vertical (compression-positive);
+        None: the named preparation's.
+    strain_mu : float
+        Friction coefficient during the strain route's densification.
+    strain_inertial_number : float
+        Its volumetric rate ε̇_v = I_v √(p_handover/ρ)/d, shared by every r: ε̇_z = ε̇_v/(1 + 2r),
+        ε̇_lateral = r ε̇_z.
+    strain_p_cap, strain_throttle_min : float
+        The rate is scaled by max(strain_throttle_min, 1 − p/strain_p_cap) [Pa, 1].
+    iso_steps : int
+        Steps of the geometric ramp of the goals to ``p_handover`` after the densification.
+    loose_phi : float
+        Box solid fraction the loose route dilates the packing to before its compaction.
     """
 
     settled: str
     out: str
     model: str = models.DEFAULT
     phi_target: float = 0.64
-    mu_compaction: float = 0.0
+    mu_compaction: float = None
     inertial_number: float = 1e-3
-    p_cap: float = 50e3
+    p_cap: float = None
     dt_safety: float = 0.5
     damping: float = 0.2
     record_phi: float = 5e-4
@@ -99,10 +122,40 @@ class CompressConfig:
     #: φ grew by less than jam_fraction of that
     jam_fraction: float = 0.1
     jam_nominal: float = 5e-3
+    strain_ratio: float = None
+    strain_mu: float = 0.0
+    strain_inertial_number: float = 5e-4
+    strain_p_cap: float = 300e3
+    strain_throttle_min: float = 0.1
+    #: steps between two measurements of φ_bulk while straining (the stop test)
+    strain_check_steps: int = 100
+    iso_steps: int = 3000
+    loose_phi: float = 0.50
 
     def __post_init__(self):
         if self.relax is None and self.model in models.MODELS:
             object.__setattr__(self, "relax", models.get(self.model).compaction_end)
+        for name, v in ROUTE_DEFAULTS.get(self.route, ROUTE_DEFAULTS["compaction"]).items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, self.p_handover if v is None else v)
+        if self.strain_ratio is None and self.route == "strain":
+            object.__setattr__(self, "strain_ratio", preparations.get(self.preparation).lateral_ratio)
+
+    @property
+    def route(self):
+        """The route of the preparation: ``"compaction"`` or a named preparation's
+        (:data:`yade_scripts.core.preparations.ROUTES`); ``"unknown"`` for a name that is none."""
+        if self.preparation == "compaction":
+            return "compaction"
+        p = preparations.PREPARATIONS.get(self.preparation)
+        return p.route if p is not None else "unknown"
+
+    @property
+    def product_name(self):
+        """The name the product records as its ``preparation`` (and its file carries): two
+        names of one state record one (``aniso-loose`` and ``iso-dense`` are ``handover``)."""
+        p = preparations.PREPARATIONS.get(self.preparation)
+        return p.product if p is not None else self.preparation
 
     def validate(self):
         """Check the ranges (:data:`yade_scripts.scene.params.RANGES`); return ``self``."""
@@ -110,9 +163,17 @@ class CompressConfig:
                               self.dt_safety, self.p_cap, self.relax)
         PRM.validate_preparation(self.preparation, self.p_handover, self.load_steps, self.fade_steps,
                                  self.wall_speed, self.phi_bulk_target)
+        if self.route == "strain":
+            PRM.validate_strain_ratio(self.strain_ratio)
+            PRM.validate_knobs(strain_mu=self.strain_mu, strain_inertial_number=self.strain_inertial_number,
+                               strain_p_cap=self.strain_p_cap, strain_throttle_min=self.strain_throttle_min,
+                               iso_steps=self.iso_steps)
+        if self.route == "loose":
+            PRM.validate_knobs(loose_phi=self.loose_phi)
         return self
 
     def phases(self):
-        """The phases of the preparation (the package docstring)."""
+        """The phases of the preparation's route (the package docstring)."""
         return {"handover": ("load", "fade", "hold"), "dense": ("load", "fade", "densify", "hold"),
-                "compaction": ("compact", "relax")}[self.preparation]
+                "strain": ("load", "fade", "hold", "strain", "isotropize", "rehold"),
+                "loose": ("compact", "hold"), "compaction": ("compact", "relax")}[self.route]

@@ -123,11 +123,11 @@ class Hold(Phase):
 
     name = "hold"
 
-    def __init__(self, stage, densify=False):
+    def __init__(self, stage, densify=False, name=None):
         super().__init__(stage.O, every=stage.cfg.tick_every)
         self.st, self.cfg, self.densify = stage, stage.cfg, densify
-        if densify:
-            self.name = "densify"
+        if densify or name:
+            self.name = name or "densify"     # the strain route's last hold is ``rehold``
 
     def setup(self):
         self.start = self.st.meta.setdefault(f"{self.name}_start", int(self.O.iter))

@@ -3,8 +3,10 @@ run the preparation's phases, restore the friction, summarise, hand the checkpoi
 :func:`run_compress`, its entry point.
 
 The phases are in :mod:`~yade_scripts.stages.compress.handover` (the hand-over and the
-dense preparation) and :mod:`~yade_scripts.stages.compress.compaction` (the strain-rate
-compaction).
+dense preparation), :mod:`~yade_scripts.stages.compress.strain` (the strain route),
+:mod:`~yade_scripts.stages.compress.loose` (the loose route's dilation) and
+:mod:`~yade_scripts.stages.compress.compaction` (the strain-rate compaction, also the loose
+route's).
 """
 from __future__ import annotations
 
@@ -25,11 +27,16 @@ from yade_scripts.scene.observe import Spheres
 from yade_scripts.stages.compress.compaction import Compact, Relax
 from yade_scripts.stages.compress.config import CompressConfig
 from yade_scripts.stages.compress.handover import Fade, Hold, Load
+from yade_scripts.stages.compress.loose import dilate, dilation_factor
+from yade_scripts.stages.compress.strain import Isotropize, Strain
 from yade_scripts.stages.skeleton import (TAG_PHASE, Instability, RunControl, Stage, at_first_tick, input_checkpoint,
                                           input_parameters, save_atomic)
 
-#: the phases by name (``densify`` is a frictionless :class:`Hold`)
-PHASES = {"compact": Compact, "relax": Relax, "load": Load, "fade": Fade, "hold": Hold}
+#: the phases by name (``densify`` is a frictionless :class:`Hold`, ``rehold`` the strain route's last one)
+PHASES = {"compact": Compact, "relax": Relax, "load": Load, "fade": Fade, "hold": Hold, "strain": Strain,
+          "isotropize": Isotropize}
+#: the routes that start with gravity off, from a compaction (no hand-over of a heap)
+COMPACTING = ("compaction", "loose")
 
 
 class CompressStage(Stage):
@@ -65,9 +72,11 @@ class CompressStage(Stage):
         d = 2.0 * float(spheres.radius.mean())
         rho = float(np.sum(spheres.mass) / spheres.volume)
         rate = cfg.inertial_number * math.sqrt(cfg.p_cap / rho) / d
-        compaction = cfg.preparation == "compaction"
         self.meta.update(L0=L0.tolist(), mu=mu, rate=rate, phi0=spheres.volume / float(np.prod(L0)),
-                         g0=0.0 if compaction else g0)
+                         g0=0.0 if cfg.route in COMPACTING else g0, rho=rho, d=d)
+        if cfg.route == "loose":    # the dilation begin() applies
+            self.meta.update(dilation=dilation_factor(spheres.volume, faces, cfg.loose_phi),
+                             phi0=min(cfg.loose_phi, self.meta["phi0"]))
         return self.parameters(mu, g0, len(spheres.ids), dropped)
 
     def use_model(self, O):
@@ -87,23 +96,32 @@ class CompressStage(Stage):
         """The product's ``/parameters``: the preparation's knobs, the settled friction ``mu``
         and gravity ``g0``, ``n`` spheres, whether the contacts were ``dropped``, the input's
         provenance."""
-        cfg, compaction = self.cfg, self.cfg.preparation == "compaction"
+        cfg, compaction = self.cfg, self.cfg.route in COMPACTING
         # compaction_end is the key the triaxial products carry and the loci tables sort by: the
-        # preparation's name, or for the strain-rate compaction how it ended (walls | servo)
-        prm = {"model": cfg.model, "preparation": cfg.preparation, "mu": mu, "dt_safety": cfg.dt_safety,
-               "compaction_end": cfg.relax if compaction else cfg.preparation,
+        # preparation's product name, or for the strain-rate compaction how it ended (walls | servo)
+        prm = {"model": cfg.model, "preparation": cfg.product_name, "route": cfg.route, "mu": mu,
+               "dt_safety": cfg.dt_safety,
+               "compaction_end": cfg.relax if cfg.route == "compaction" else cfg.product_name,
                "damping": cfg.damping, "ub_tol": cfg.ub_tol, "input": os.path.abspath(self.src),
                "yade_version": yade_version(), "n_particles": n, "contacts_recreated": bool(dropped)}
         if compaction:
             prm.update(phi_target=cfg.phi_target, mu_compaction=cfg.mu_compaction, p_cap=cfg.p_cap,
                        inertial_number_compaction=cfg.inertial_number, strain_rate=self.meta["rate"],
                        record_phi=cfg.record_phi, creep_strain=cfg.creep_strain, gravity=0.0)
+            if cfg.route == "loose":
+                prm.update(loose_phi=cfg.loose_phi, dilation=self.meta["dilation"], p_handover=cfg.p_handover,
+                           hold_max_steps=cfg.hold_max_steps, wall_speed=cfg.wall_speed)
         else:
             prm.update(p_handover=cfg.p_handover, load_steps=cfg.load_steps, fade_steps=cfg.fade_steps,
                        wall_speed=cfg.wall_speed, lateral_ratio=cfg.lateral_ratio, gravity_settled=g0,
                        record_steps=cfg.record_steps, hold_max_steps=cfg.hold_max_steps)
-            if cfg.preparation == "dense":
+            if cfg.route in ("dense", "strain"):
                 prm.update(phi_bulk_target=cfg.phi_bulk_target, densify_max_steps=cfg.densify_max_steps)
+            if cfg.route == "strain":
+                prm.update(strain_ratio=cfg.strain_ratio, strain_mu=cfg.strain_mu,
+                           strain_inertial_number=cfg.strain_inertial_number, strain_p_cap=cfg.strain_p_cap,
+                           strain_throttle_min=cfg.strain_throttle_min, strain_check_steps=cfg.strain_check_steps,
+                           iso_steps=cfg.iso_steps)
         prm.update(input_parameters(cfg.settled, extra=("phi_packing",)))
         return prm
 
@@ -111,7 +129,7 @@ class CompressStage(Stage):
         self.walls, self.spheres = Walls.detect(O), Spheres(O)
         self.newton = next(e for e in O.engines if e.__class__.__name__ == "NewtonIntegrator")
         self.L0 = np.asarray(self.meta["L0"], float)
-        self.mu_now = self.cfg.mu_compaction if self.cfg.preparation == "compaction" else models.sphere_friction(O)
+        self.mu_now = self.cfg.mu_compaction if self.cfg.route in COMPACTING else models.sphere_friction(O)
         self.dt_min = 1e-3 * models.rayleigh_dt()
         if resumed:
             at_first_tick(self.walls.after_resume(O))
@@ -123,7 +141,9 @@ class CompressStage(Stage):
     def begin(self, O):
         self.writer.write_particles(self.spheres.ids, self.spheres.radius)
         self.writer.set_box()
-        if self.cfg.preparation == "compaction":
+        if self.cfg.route == "loose":
+            self.meta["dilation"] = dilate(O, self.walls, self.spheres, self.cfg.loose_phi)
+        if self.cfg.route in COMPACTING:
             models.set_friction(self.cfg.mu_compaction)   # the checkpoints keep it (materials and contacts)
         else:
             self.top_wall_onto_heap(O)
@@ -145,7 +165,10 @@ class CompressStage(Stage):
 
     # -- the phases ----------------------------------------------------------------------------
     def phase(self, name):
-        ph = Hold(self, densify=True) if name == "densify" else PHASES[name](self)
+        if name in ("densify", "rehold"):
+            ph = Hold(self, densify=name == "densify", name=name)
+        else:
+            ph = PHASES[name](self)
         ph.setup()
         self.monitor()
         self.current = (ph, int(self.O.iter), time.time())
@@ -235,7 +258,7 @@ class CompressStage(Stage):
         """The ``/summary`` of the final record ``obs``: the state reached, each phase's stop
         reason and cost, and whether the assembly was left relaxed."""
         cfg = self.cfg
-        out = dict(preparation=cfg.preparation, phi_reached=obs["solid_fraction"],
+        out = dict(preparation=cfg.product_name, phi_reached=obs["solid_fraction"],
                    phi_bulk_final=obs["solid_fraction_bulk"],
                    p_final=obs["mean_pressure"], coordination_final=obs["coordination"],
                    coordination_nonrattler_final=obs["coordination_nonrattler"],
@@ -244,7 +267,7 @@ class CompressStage(Stage):
         out.update({f"{name}_stop": reasons.get(name, "") for name in self.phases})
         for name, (steps, wall, hook) in self.meta.get("phase_cost", {}).items():
             out.update({f"{name}_steps": int(steps), f"{name}_seconds": float(wall), f"{name}_hook_seconds": float(hook)})
-        if cfg.preparation == "compaction":
+        if cfg.route == "compaction":
             out["phi_target_reached"] = bool(obs["solid_fraction"] >= cfg.phi_target)
         # a phase that ended at its step limit left the assembly out of equilibrium: said, kept
         out["relaxed"] = not [n for n in self.phases if "step limit" in reasons.get(n, "")]

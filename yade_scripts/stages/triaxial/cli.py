@@ -13,7 +13,7 @@ from postprocess.contract import units
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
 from yade_scripts.stages.skeleton import exit_status
-from yade_scripts.stages.triaxial.config import PREPARATIONS, ROTATIONS
+from yade_scripts.stages.triaxial.config import PREPARATIONS, RAMP_STEPS_PER_DECADE, ROTATIONS
 from yade_scripts.stages.triaxial.stage import run_triaxial
 
 
@@ -44,9 +44,13 @@ def parser():
     ap.add_argument("--control-every", type=int, default=10)
     ap.add_argument("--confine-record-every", type=int, default=50,
                     help="steps between records of the confinement path (0: none; default %(default)s)")
-    ap.add_argument("--confine-ramp-steps", type=int, default=0,
-                    help="steps of a geometric ramp of the confining goal from the compressed state's p to P "
-                         "(0: a step to P, default)")
+    ap.add_argument("--consolidation", default="ramp",
+                    help="ramp | step: the loading from the compressed state's p to P (default %(default)s: a "
+                         "geometric ramp of the wall goals; docs/preparations.md)")
+    ap.add_argument("--ramp-steps-per-decade", type=int, default=RAMP_STEPS_PER_DECADE,
+                    help="the ramp's steps per decade of pressure (default %(default)s)")
+    ap.add_argument("--confine-ramp-steps", type=int, default=None,
+                    help="steps of the ramp whatever the pressures (0: a step to P; default: from the rate)")
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
     ap.add_argument("--progress-seconds", type=float, default=10.0)
@@ -84,6 +88,7 @@ def main(argv=None):
                      preparation=a.prep, rotations=a.rotations, periodic=a.periodic, mu=a.mu, boundary=a.boundary,
                      model=a.model, dt_safety=a.dt_safety, damping=a.damping, record_strain=a.record_strain,
                      max_strain=a.max_strain, plateau_margin=a.plateau_margin, control_every=a.control_every,
-                     confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps, vtk=vtk,
+                     confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps,
+                     consolidation=a.consolidation, ramp_steps_per_decade=a.ramp_steps_per_decade, vtk=vtk,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
     return exit_status("triaxial", run)

@@ -7,6 +7,7 @@ refused before YADE boots).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 
@@ -22,6 +23,9 @@ from yade_scripts.scene import params as PRM
 PREPARATIONS = ("settle+compress", "none")
 #: the spheres' rotations (``ROTATIONS=``): free, or blocked (a verification aid, not physics)
 ROTATIONS = ("free", "blocked")
+#: steps per decade of pressure of the default consolidation's ramp: doubled, the state at P moved
+#: by less than its seed scatter (docs/preparations.md, "Consolidation")
+RAMP_STEPS_PER_DECADE = 10_000
 
 
 @dataclass(frozen=True)
@@ -84,11 +88,18 @@ class TriaxialConfig:
         Steps between two records of the confinement path (``confine_*`` series: p, φ,
         Z, ε, sliding fraction, mobilised friction); a multiple of ``control_every``; the
         first control tick and the confined state are always recorded; 0 records nothing.
-    confine_ramp_steps : int
-        0 (default): the wall goals are set to −P at once (a stress step; the servo loads
-        within ~50 steps and the packing settles after). > 0: they go geometrically from
-        the compressed state's mean pressure (its last record) to P over this many steps,
-        a slow isotropic loading whose path the confinement record follows.
+    consolidation : {"ramp", "step"}
+        How the walls load the prepared state to P (``CONSOLIDATION=``). ``"ramp"`` (default):
+        the wall goals go geometrically from the compressed state's mean pressure (its last
+        record) to P, ``ramp_steps_per_decade`` steps per decade of pressure, a slow isotropic
+        loading whose path the confinement record follows. ``"step"``: the goals are set to −P
+        at once (the servo loads within ~50 steps and the packing settles after). A packing
+        tested as it is (``preparation="none"``) has no prepared pressure and takes the step.
+    ramp_steps_per_decade : int
+        The ramp's rate (:data:`RAMP_STEPS_PER_DECADE`).
+    confine_ramp_steps : int or None
+        None (default): the consolidation's (0 for the step, the ramp's length from its rate);
+        0: a step; > 0: a ramp of this many steps whatever the pressures (the earlier knob).
     boundary : {"walls", "periodic"}
         The boundary of the compressed scene (:data:`yade_scripts.core.layout.BOUNDARIES`): six
         walls (TriaxialStressController) or the periodic cell
@@ -134,11 +145,17 @@ class TriaxialConfig:
     min_coordination: float = 2.0
     boundary: str = "walls"
     confine_record_every: int = 50
-    confine_ramp_steps: int = 0
+    confine_ramp_steps: int = None
+    consolidation: str = "ramp"
+    ramp_steps_per_decade: int = RAMP_STEPS_PER_DECADE
 
     def __post_init__(self):
         if self.model is None:  # the compressed product's
             object.__setattr__(self, "model", _input_model(self.compressed) or models.DEFAULT)
+        if self.preparation == "none" and self.confine_ramp_steps is None:
+            object.__setattr__(self, "consolidation", "step")     # no prepared pressure to ramp from
+        if self.confine_ramp_steps is not None and self.consolidation == "ramp":
+            object.__setattr__(self, "consolidation", "ramp" if self.confine_ramp_steps else "step")
         object.__setattr__(self, "vtk", tuple(sorted(float(x) for x in self.vtk)))
 
     def validate(self):
@@ -161,10 +178,18 @@ class TriaxialConfig:
         if not isinstance(cre, (int, np.integer)) or cre < 0 or cre % self.control_every:
             raise PRM.ParameterError(f"CONFINE_RECORD_EVERY={cre!r}: allowed 0 (no confinement record) or a "
                                      f"positive multiple of control_every = {self.control_every} steps")
-        ramp = self.confine_ramp_steps
+        PRM.validate_choice("CONSOLIDATION", self.consolidation, PRM.CONSOLIDATIONS)
+        PRM.validate_knobs(ramp_steps_per_decade=self.ramp_steps_per_decade)
+        ramp = 0 if self.confine_ramp_steps is None else self.confine_ramp_steps
         if not isinstance(ramp, (int, np.integer)) or not 0 <= ramp <= self.confine_max_steps // 2:
             raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp!r}: allowed 0 (a step to P) to "
                                      f"{self.confine_max_steps // 2} (half the confinement's step limit)")
+        if ramp and self.consolidation == "step":
+            raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp} with CONSOLIDATION=step: a ramp is the ramp "
+                                     f"consolidation; allowed: CONSOLIDATION=ramp, or 0 steps")
+        if self.consolidation == "ramp" and self.preparation == "none":
+            raise PRM.ParameterError("CONSOLIDATION=ramp: a ramp starts from a prepared state's pressure; "
+                                     "a packing tested as it is (PREP=none) has none (allowed: CONSOLIDATION=step)")
         if ramp and self.preparation == "none":
             raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp}: a ramp starts from a prepared state's pressure; "
                                      f"a packing tested as it is (PREP=none) has none")
@@ -179,6 +204,19 @@ class TriaxialConfig:
         elif self.mu is not None:
             raise PRM.ParameterError(f"mu={self.mu!r}: a prepared state keeps the friction it was compressed "
                                      f"with; mu is for a packing tested as it is (PREP=none)")
+
+    def ramp_steps(self, p0):
+        """Steps of the consolidation's ramp from the prepared pressure ``p0`` [Pa] to P (0: a step).
+
+        The ramp's own length if ``confine_ramp_steps`` is given, else ``ramp_steps_per_decade``
+        × |log10(P/p0)|, capped at half the confinement's step limit.
+        """
+        if self.consolidation == "step":
+            return 0
+        if self.confine_ramp_steps is not None:
+            return int(self.confine_ramp_steps)
+        n = int(round(self.ramp_steps_per_decade * abs(math.log10(self.P / p0))))
+        return min(n, self.confine_max_steps // 2)
 
     def material(self):
         """The glass beads' material of a packing tested as it is, at ``mu`` if given."""

@@ -18,7 +18,6 @@ from postprocess.yieldpoint import peak as PK
 from yade_scripts.core.yadeenv import import_yade
 from yade_scripts.stages.skeleton import Instability, Phase
 from yade_scripts.stages.triaxial.checks import check_energy, check_finite
-from yade_scripts.stages.triaxial.config import input_pressure
 from yade_scripts.stages.triaxial.records import pstats_add, pstats_summary
 
 
@@ -36,9 +35,9 @@ class Confine(Phase):
 
     def setup(self):
         m = self.st.meta
-        if self.cfg.confine_ramp_steps and "confine_ramp_start" not in m:   # kept over a resume
+        self.ramp = m.get("confine_ramp_steps", 0)     # the stage's load() set it (kept over a resume)
+        if self.ramp and "confine_ramp_start" not in m:
             m["confine_ramp_start"] = int(self.O.iter)
-            m["confine_p_start"] = input_pressure(self.cfg.compressed)
         g = -self.goal()
         self.st.walls.drive(self.O, (True, True, True), (g, g, g))
         self.start = self.O.iter
@@ -49,15 +48,15 @@ class Confine(Phase):
     def goal(self):
         """The mean-pressure goal now [Pa]: P, or on the ramp p_start (P/p_start)^(n/ramp)."""
         cfg, m = self.cfg, self.st.meta
-        if not cfg.confine_ramp_steps:
+        if not self.ramp:
             return cfg.P
-        x = (self.O.iter - m["confine_ramp_start"]) / cfg.confine_ramp_steps
+        x = (self.O.iter - m["confine_ramp_start"]) / self.ramp
         p0 = m["confine_p_start"]
         return cfg.P if x >= 1.0 else p0 * (cfg.P / p0) ** max(0.0, x)
 
     def tick(self):
         st, cfg = self.st, self.cfg
-        ramping = bool(cfg.confine_ramp_steps) and self.O.iter - st.meta["confine_ramp_start"] <= cfg.confine_ramp_steps
+        ramping = bool(self.ramp) and self.O.iter - st.meta["confine_ramp_start"] <= self.ramp
         if ramping:
             g = -self.goal()
             st.walls.set_goals(self.O, (g, g, g))

@@ -28,7 +28,7 @@ from yade_scripts.stages.skeleton import (RunControl, Stage, at_first_tick, inpu
                                           insert_before_integrator, install_hook, save_atomic)
 from yade_scripts.stages.triaxial import checks, records
 from yade_scripts.stages.triaxial import summary as summaries
-from yade_scripts.stages.triaxial.config import TriaxialConfig
+from yade_scripts.stages.triaxial.config import TriaxialConfig, input_pressure
 from yade_scripts.stages.triaxial.phases import Confine, Shear
 
 VTK_LABEL = "lab_vtk"
@@ -64,7 +64,15 @@ class TriaxialStage(Stage):
         rho = float(np.sum(spheres.mass) / spheres.volume)
         rate = cfg.inertial_number * math.sqrt(cfg.P / rho) / d
         self.meta.update(mu=models.sphere_friction(O), rate=rate, d=d, rho=rho, pstats=records.new_pstats())
+        self.plan_consolidation()
         return self.parameters(len(spheres.ids))
+
+    def plan_consolidation(self):
+        """The consolidation's ramp from the compressed state's pressure (its last record) to P:
+        its start pressure and its steps in ``meta`` (0 steps: the step to P)."""
+        cfg, m = self.cfg, self.meta
+        m["confine_p_start"] = input_pressure(cfg.compressed) if cfg.consolidation == "ramp" else float("nan")
+        m["confine_ramp_steps"] = cfg.ramp_steps(m["confine_p_start"]) if cfg.consolidation == "ramp" else 0
 
     def load_scene(self, O):
         """Build (a packing as it is, between walls at its box's faces: not a step run) or
@@ -96,7 +104,8 @@ class TriaxialStage(Stage):
                "dt_safety": cfg.dt_safety, "damping": cfg.damping, "record_strain": cfg.record_strain,
                "max_strain": cfg.max_strain, "plateau_margin": cfg.plateau_margin,
                "control_every": cfg.control_every, "confine_record_every": cfg.confine_record_every,
-               "confine_ramp_steps": cfg.confine_ramp_steps,
+               "confine_ramp_steps": m["confine_ramp_steps"], "consolidation": cfg.consolidation,
+               "ramp_steps_per_decade": cfg.ramp_steps_per_decade, "confine_p_start": m["confine_p_start"],
                "p_tol": cfg.p_tol, "p_gain": cfg.p_gain,
                "mu": m["mu"], "gravity": 0.0, "mean_diameter": m["d"], "density": m["rho"],
                "input": os.path.abspath(self.src), "vtk_strains": list(cfg.vtk) or "none",
