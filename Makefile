@@ -284,6 +284,18 @@ triaxial: check-params $(TRIAX).png $(TRIAX).json ## confine to P and shear at c
 	@$(PY) -m postprocess.figures.fig_run --no-figure --print $(TRIAX).h5
 	@$(if $(filter none,$(PREP))$(filter periodic,$(BOUNDARY)),,$(PY) -m yade_scripts.stages.compress --report $(COMPRESSED))
 
+##   STATES_PREPARATIONS, STATES_SEEDS, STATES_N, STATES_MODELS  what `make states` builds
+##            (default: every named preparation but handover; seeds 1 2 3; N 2000; hertz)
+STATES_PREPARATIONS ?=
+STATES_SEEDS  ?= 1 2 3
+STATES_N      ?= 2000
+STATES_MODELS ?= hertz
+.PHONY: states
+states: $(SETUP) ## build the missing prepared states (STATES_*), write docs/figures/states.csv (every compressed product of a named preparation under RUNS) and print it
+	$(PY) -m yade_scripts.orchestration.states --build --runs $(RUNS) --out docs/figures/states.csv --make "$(MAKE_COMMAND)" \
+	  $(if $(strip $(STATES_PREPARATIONS)),--preparations $(STATES_PREPARATIONS)) --seeds $(STATES_SEEDS) --N $(STATES_N) \
+	  --models $(STATES_MODELS)
+
 triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)
 	$(PY) benchmarks/bench_triaxial.py
 

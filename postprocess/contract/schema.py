@@ -454,3 +454,26 @@ SLIDING_TABLE = (
     Column("strain_v", "1", "f", "volumetric strain −tr ln(L/L0) since the compressed state, compaction-positive "
            "(NaN where not recorded)"),
 )
+
+#: the table of prepared states (``make states`` → docs/figures/states.csv, yade_scripts/orchestration/states.py):
+#: one row per compressed product of a named preparation, its last record and /summary
+STATES_TABLE = (
+    Column("preparation", "1", "s", "the named preparation (PREPARATION=; yade_scripts/core/preparations.py)"),
+    Column("packing", "1", "s", "the packing it starts from: aniso | iso"),
+    Column("model", "1", "s", "contact model: hertz | linear"),
+    Column("N", "1", "i", "number of spheres"),
+    Column("seed", "1", "i", "packing seed"),
+    Column("phi_box", "1", "f", "solid volume / box volume of the compressed state (/summary phi_reached)"),
+    Column("phi_bulk", "1", "f", "bulk solid fraction, 2 D from every wall (/summary phi_bulk_final)"),
+    Column("Z", "1", "f", "2 × particle contacts / particles (/summary coordination_final)"),
+    Column("Z_nonrattler", "1", "f", "coordination without rattlers (/summary coordination_nonrattler_final)"),
+    Column("fabric_eps", "1", "f", "fabric anisotropy ε = (15/4)(A_zz − 1/3) (/summary fabric_eps_final)"),
+    Column("sliding_fraction", "1", "f", "fraction of contacts at the Coulomb limit, the last record"),
+    Column("p_Pa", "Pa", "f", "mean wall stress of the compressed state (/summary p_final)"),
+    Column("settle_steps", "1", "i", "steps of the settling (0: the isotropic cube has none)"),
+    Column("compress_steps", "1", "i", "steps of the compression (/summary steps)"),
+    Column("compress_wall_s", "s", "f", "wall time of the compression's phases (/summary <phase>_seconds; the "
+           "machine's load included)"),
+    Column("product", "1", "s", "the compressed product"),
+    Column("command", "1", "s", "the command that makes it"),
+)

@@ -35,7 +35,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from yade_scripts.core import layout
+from yade_scripts.core import layout, preparations
 from yade_scripts.scene import params as PRM
 from yade_scripts.orchestration import table as T
 from yade_scripts.orchestration.lock import lock_holder
@@ -153,8 +153,11 @@ def _evaluate(reader, ln, where):
             vals["P"] = T.pressure_pa(reader.parsed[ln], col, where)
         PRM.validate_choice("boundary", vals["boundary"], layout.BOUNDARIES)
         PRM.validate_choice("prep", vals["prep"], layout.PREPS)
+        PRM.validate_choice("consolidation", vals["consolidation"], layout.CONSOLIDATIONS)
+        if raw.get("packing", "*") == "*":      # a corner or series member starts from its own packing
+            vals["packing"] = preparations.packing_of(vals["preparation"]) or vals["packing"]
         layout.check_preparation(PRM.validate_choice("preparation", vals["preparation"], layout.PREPARATIONS),
-                                 vals["prep"], vals["boundary"])
+                                 vals["prep"], vals["boundary"], vals["packing"])
     except (T.TableError, PRM.ParameterError, KeyError, NameError, ValueError) as e:
         raise CampaignError(f"{where}: {e}") from None
     vals["N"], vals["seed"] = int(vals["N"]), int(vals["seed"])
@@ -260,7 +263,9 @@ class _Graph:
         run = layout.Run.from_row(vals, root=self.root)
         env = {k: str(v) for k, v in T.env_columns(self.rows[ln]).items()}
         comp = run.compressed()
-        self._agree(comp, {c: vals[c] for c in STATE_COLUMNS}, env, ln)
+        # two names of one state (aniso-loose and handover) agree on it
+        key = {c: preparations.get(vals[c]).product if c == "preparation" else vals[c] for c in STATE_COLUMNS}
+        self._agree(comp, key, env, ln)
         mv = state_make_vars(run)
         deps = []
         if not run.user:
@@ -274,6 +279,8 @@ class _Graph:
                                 f"product {product}; remove one")
         self.by_product[product] = ln
         tmv = {"P": layout.fmt_kPa(vals["P"]), "I": layout.fmt_I(vals["I"]), **mv}
+        if run.consolidation != DEFAULTS["consolidation"]:
+            tmv["CONSOLIDATION"] = run.consolidation
         tri = Node("triaxial", product, _args("triaxial", tmv, self.camp.chain(st)), [st], env, [ln])
         self.camp.nodes[product] = tri
         self.camp.lines[ln] = Line(ln, self.rows[ln].get("description", ""), vals["P"], vals["I"], run, env, tri)

@@ -347,8 +347,9 @@ P_LEGACY_MIN_PA = 1e5
 PARAMETERS = {"I": "inertial_number", "N": "N", "seed": "seed", "model": "model", "packing": "packing"}
 
 
-#: table columns that take one of a few words (the Makefile's BOUNDARY, PREP, PREPARATION)
-CHOICES = {"boundary": layout.BOUNDARIES, "prep": layout.PREPS, "preparation": layout.PREPARATIONS}
+#: table columns that take one of a few words (the Makefile's BOUNDARY, PREP, PREPARATION, CONSOLIDATION)
+CHOICES = {"boundary": layout.BOUNDARIES, "prep": layout.PREPS, "preparation": layout.PREPARATIONS,
+           "consolidation": layout.CONSOLIDATIONS}
 
 
 def pressure_column(headings, where):

@@ -68,8 +68,8 @@ RANGES = {
                   "strain route's densification; fewer than 100 is an impact"),
     "ramp_steps_per_decade": (100, 1_000_000, "steps", "the consolidation ramp's steps per decade of pressure: "
                               "fewer than 100 is a step (the servo itself needs ~50), more than 10⁶ never ends"),
-    "loose_phi": (0.30, 0.60, "1", "box solid fraction the loose route dilates the packing to (a gas: below the "
-                  "frictional jamming fraction; φ_box 0.30 is a dilation by 1.25 of a walled 0.57)"),
+    "loose_phi_bulk": (0.40, 0.62, "1", "bulk solid fraction the loose route dilates the packing to (a gas: below "
+                       "the frictional jamming fraction, ≈ 0.6 for μ = 0.2; 0.40 is a dilation by 1.17 of 0.64)"),
 }
 
 #: default deviatoric-strain limit of the shear. The q_T plateau onset moves out with the

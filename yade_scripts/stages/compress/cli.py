@@ -60,8 +60,8 @@ def add_arguments(ap):
                     help="strain route: the floor of the rate's scale")
     ap.add_argument("--iso-steps", type=int, default=CompressConfig.iso_steps,
                     help="strain route: steps of the geometric ramp of the goals to p_handover")
-    ap.add_argument("--loose-phi", type=float, default=CompressConfig.loose_phi,
-                    help="loose route: box solid fraction of the dilated packing")
+    ap.add_argument("--loose-phi-bulk", type=float, default=CompressConfig.loose_phi_bulk,
+                    help="loose route: bulk solid fraction of the dilated packing")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -79,7 +79,7 @@ def config(a):
                           phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
                           strain_inertial_number=a.strain_I, strain_p_cap=units.from_kPa(a.strain_p_cap_kPa),
                           strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps,
-                          loose_phi=a.loose_phi).validate()
+                          loose_phi_bulk=a.loose_phi_bulk).validate()
 
 
 def main(argv=None):

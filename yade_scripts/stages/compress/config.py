@@ -73,8 +73,8 @@ class CompressConfig:
         The rate is scaled by max(strain_throttle_min, 1 − p/strain_p_cap) [Pa, 1].
     iso_steps : int
         Steps of the geometric ramp of the goals to ``p_handover`` after the densification.
-    loose_phi : float
-        Box solid fraction the loose route dilates the packing to before its compaction.
+    loose_phi_bulk : float
+        Bulk solid fraction the loose route dilates the packing to before its compaction.
     """
 
     settled: str
@@ -130,7 +130,7 @@ class CompressConfig:
     #: steps between two measurements of φ_bulk while straining (the stop test)
     strain_check_steps: int = 100
     iso_steps: int = 3000
-    loose_phi: float = 0.50
+    loose_phi_bulk: float = 0.55
 
     def __post_init__(self):
         if self.relax is None and self.model in models.MODELS:
@@ -169,7 +169,7 @@ class CompressConfig:
                                strain_p_cap=self.strain_p_cap, strain_throttle_min=self.strain_throttle_min,
                                iso_steps=self.iso_steps)
         if self.route == "loose":
-            PRM.validate_knobs(loose_phi=self.loose_phi)
+            PRM.validate_knobs(loose_phi_bulk=self.loose_phi_bulk)
         return self
 
     def phases(self):

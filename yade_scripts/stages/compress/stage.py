@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from postprocess.contract import conventions as C
+from postprocess.contract import measures
 from postprocess.contract import units
 from yade_scripts.core.yadeenv import import_yade, yade_version
 from yade_scripts.scene import assemble as scene
@@ -75,8 +76,9 @@ class CompressStage(Stage):
         self.meta.update(L0=L0.tolist(), mu=mu, rate=rate, phi0=spheres.volume / float(np.prod(L0)),
                          g0=0.0 if cfg.route in COMPACTING else g0, rho=rho, d=d)
         if cfg.route == "loose":    # the dilation begin() applies
-            self.meta.update(dilation=dilation_factor(spheres.volume, faces, cfg.loose_phi),
-                             phi0=min(cfg.loose_phi, self.meta["phi0"]))
+            phib = measures.bulk_solid_fraction(spheres.positions(), spheres.radius, faces)
+            s = dilation_factor(phib, cfg.loose_phi_bulk)
+            self.meta.update(dilation=s, phi_bulk_input=float(phib), phi0=self.meta["phi0"] / s ** 3)
         return self.parameters(mu, g0, len(spheres.ids), dropped)
 
     def use_model(self, O):
@@ -109,7 +111,8 @@ class CompressStage(Stage):
                        inertial_number_compaction=cfg.inertial_number, strain_rate=self.meta["rate"],
                        record_phi=cfg.record_phi, creep_strain=cfg.creep_strain, gravity=0.0)
             if cfg.route == "loose":
-                prm.update(loose_phi=cfg.loose_phi, dilation=self.meta["dilation"], p_handover=cfg.p_handover,
+                prm.update(loose_phi_bulk=cfg.loose_phi_bulk, dilation=self.meta["dilation"],
+                           phi_bulk_input=self.meta["phi_bulk_input"], p_handover=cfg.p_handover,
                            hold_max_steps=cfg.hold_max_steps, wall_speed=cfg.wall_speed)
         else:
             prm.update(p_handover=cfg.p_handover, load_steps=cfg.load_steps, fade_steps=cfg.fade_steps,
@@ -142,7 +145,7 @@ class CompressStage(Stage):
         self.writer.write_particles(self.spheres.ids, self.spheres.radius)
         self.writer.set_box()
         if self.cfg.route == "loose":
-            self.meta["dilation"] = dilate(O, self.walls, self.spheres, self.cfg.loose_phi)
+            dilate(O, self.walls, self.spheres, self.meta["dilation"])
         if self.cfg.route in COMPACTING:
             models.set_friction(self.cfg.mu_compaction)   # the checkpoints keep it (materials and contacts)
         else:
