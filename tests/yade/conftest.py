@@ -15,8 +15,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
-#: the triaxial run every test compares with (kwargs of run_triaxial)
-REF = dict(P=800e3, inertial_number=1e-3, max_strain=0.03, record_strain=5e-4, quiet=True)
+#: the triaxial run every test compares with (kwargs of run_triaxial); confined by the step to P,
+#: whose path these tests read (the default ramp: tests/yade/test_preparations_yade.py)
+REF = dict(P=800e3, inertial_number=1e-3, max_strain=0.03, record_strain=5e-4, quiet=True, consolidation="step")
 
 
 @pytest.fixture(scope="session")

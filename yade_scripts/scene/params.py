@@ -68,6 +68,9 @@ RANGES = {
                   "strain route's densification; fewer than 100 is an impact"),
     "ramp_steps_per_decade": (100, 1_000_000, "steps", "the consolidation ramp's steps per decade of pressure: "
                               "fewer than 100 is a step (the servo itself needs ~50), more than 10⁶ never ends"),
+    "loose_stir_steps": (100, 1_000_000, "1", "steps of the loose route's stirring of its dilated gas (or 0: none)"),
+    "loose_stir_speed": (1e-3, 10.0, "m/s", "rms velocity per component of the loose route's stirring; above 10 m/s "
+                         "a collision overlaps glass beads by more than 1 %"),
     "loose_phi_bulk": (0.40, 0.62, "1", "bulk solid fraction the loose route dilates the packing to (a gas: below "
                        "the frictional jamming fraction, ≈ 0.6 for μ = 0.2; 0.40 is a dilation by 1.17 of 0.64)"),
 }

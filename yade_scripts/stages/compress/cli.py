@@ -62,6 +62,10 @@ def add_arguments(ap):
                     help="strain route: steps of the geometric ramp of the goals to p_handover")
     ap.add_argument("--loose-phi-bulk", type=float, default=CompressConfig.loose_phi_bulk,
                     help="loose route: bulk solid fraction of the dilated packing")
+    ap.add_argument("--loose-stir-steps", type=int, default=CompressConfig.loose_stir_steps,
+                    help="loose route: steps of the stirring of the dilated gas (0: none)")
+    ap.add_argument("--loose-stir-speed", type=float, default=CompressConfig.loose_stir_speed,
+                    help="loose route: rms velocity per component of the stirring [m/s]")
     ap.add_argument("--dt-safety", type=float, default=0.5)
     ap.add_argument("--damping", type=float, default=0.2)
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
@@ -79,7 +83,8 @@ def config(a):
                           phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
                           strain_inertial_number=a.strain_I, strain_p_cap=units.from_kPa(a.strain_p_cap_kPa),
                           strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps,
-                          loose_phi_bulk=a.loose_phi_bulk).validate()
+                          loose_phi_bulk=a.loose_phi_bulk, loose_stir_steps=a.loose_stir_steps,
+                          loose_stir_speed=a.loose_stir_speed).validate()
 
 
 def main(argv=None):

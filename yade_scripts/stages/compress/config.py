@@ -75,6 +75,9 @@ class CompressConfig:
         Steps of the geometric ramp of the goals to ``p_handover`` after the densification.
     loose_phi_bulk : float
         Bulk solid fraction the loose route dilates the packing to before its compaction.
+    loose_stir_steps, loose_stir_speed, loose_stir_seed : int, float, int
+        Steps, rms velocity per component [m/s] and generator seed of the loose route's stirring
+        of the dilated gas (0 steps: not stirred).
     """
 
     settled: str
@@ -131,6 +134,9 @@ class CompressConfig:
     strain_check_steps: int = 100
     iso_steps: int = 3000
     loose_phi_bulk: float = 0.55
+    loose_stir_steps: int = 0
+    loose_stir_speed: float = 0.5
+    loose_stir_seed: int = 1
 
     def __post_init__(self):
         if self.relax is None and self.model in models.MODELS:
@@ -169,11 +175,12 @@ class CompressConfig:
                                strain_p_cap=self.strain_p_cap, strain_throttle_min=self.strain_throttle_min,
                                iso_steps=self.iso_steps)
         if self.route == "loose":
-            PRM.validate_knobs(loose_phi_bulk=self.loose_phi_bulk)
+            PRM.validate_knobs(loose_phi_bulk=self.loose_phi_bulk, loose_stir_steps=self.loose_stir_steps or None,
+                               loose_stir_speed=self.loose_stir_speed)
         return self
 
     def phases(self):
         """The phases of the preparation's route (the package docstring)."""
         return {"handover": ("load", "fade", "hold"), "dense": ("load", "fade", "densify", "hold"),
                 "strain": ("load", "fade", "hold", "strain", "isotropize", "rehold"),
-                "loose": ("compact", "hold"), "compaction": ("compact", "relax")}[self.route]
+                "loose": ("stir", "compact", "hold") if self.loose_stir_steps else ("compact", "hold"), "compaction": ("compact", "relax")}[self.route]

@@ -7,11 +7,16 @@
    Jodrey–Tory cube dilated so is close to the cube the generator passed through on its way to
    0.64, without the last rearrangements. (The box fraction would not do: the walled cube's is
    0.50 at a bulk 0.64, its wall layer empty.)
-2. *compact* — the strain-rate compaction of :class:`~yade_scripts.stages.compress.compaction.Compact`
+2. *stir* — every sphere gets a random velocity (Gaussian, rms ``loose_stir_speed`` per
+   component, seed ``loose_stir_seed``) and the gas runs ``loose_stir_steps`` with the walls at
+   rest and the friction ``mu_compaction``: the dilated cube's gaps are all alike, and compacted
+   so it closes them all at once into its own dense arrangement (docs/preparations.md); the
+   spheres' collisions randomise it first. The velocities are then set to 0.
+3. *compact* — the strain-rate compaction of :class:`~yade_scripts.stages.compress.compaction.Compact`
    with friction ``mu_compaction`` (the material's μ = 0.2 by default: frictional spheres that
    meet slowly jam looser than frictionless ones) and the pressure cap ``p_cap`` =
    ``p_handover``, until the assembly jams.
-3. *hold* — :class:`~yade_scripts.stages.compress.handover.Hold`, the six walls at
+4. *hold* — :class:`~yade_scripts.stages.compress.handover.Hold`, the six walls at
    ``p_handover`` with the material's friction, to equilibrium.
 
 docs/preparations.md has what the dilation and the friction give.
@@ -19,6 +24,9 @@ docs/preparations.md has what the dilation and the friction give.
 from __future__ import annotations
 
 import numpy as np
+
+from postprocess.contract import units
+from yade_scripts.stages.skeleton import Phase
 
 
 def dilation_factor(phi_bulk, phi):
@@ -45,3 +53,48 @@ def dilate(O, walls, spheres, s):
             st.pos = tuple(pos)
             st.vel = (0.0, 0.0, 0.0)
     O.interactions.clear()
+
+
+def stir_velocities(n, speed, seed):
+    """``n`` random velocities [m/s] (Gaussian, rms ``speed`` per component, generator ``seed``)."""
+    return np.random.default_rng(seed).normal(0.0, speed, size=(n, 3))
+
+
+class Stir(Phase):
+    """Loose route 2: the dilated gas stirred by random velocities, walls at rest (module docstring)."""
+
+    name = "stir"
+
+    def __init__(self, stage):
+        super().__init__(stage.O, every=stage.cfg.tick_every)
+        self.st, self.cfg = stage, stage.cfg
+
+    def setup(self):
+        st, cfg, m = self.st, self.cfg, self.st.meta
+        st.newton.gravity = (0.0, 0.0, 0.0)
+        st.walls.drive(self.O, (False, False, False), (0.0, 0.0, 0.0))
+        if "stir_start" not in m:       # a resumed gas keeps the velocities it was saved with
+            m["stir_start"] = int(self.O.iter)
+            v = stir_velocities(len(st.spheres.ids), cfg.loose_stir_speed, cfg.loose_stir_seed)
+            for i, vi in zip(st.spheres.ids, v):
+                self.O.bodies[int(i)].state.vel = tuple(vi)
+        self.start = m["stir_start"]
+
+    def tick(self):
+        st, cfg = self.st, self.cfg
+        obs = st.monitor_walls(unbalanced=False)
+        if self.O.iter - st.last_record_iter >= cfg.record_steps:
+            st.record()
+        if self.O.iter - self.start >= cfg.loose_stir_steps:
+            for i in st.spheres.ids:
+                self.O.bodies[int(i)].state.vel = (0.0, 0.0, 0.0)
+            st.record()
+            self.stop(f"stirred for {self.O.iter - self.start} steps at {cfg.loose_stir_speed:g} m/s rms "
+                      f"(p = {units.kPa(obs['mean_pressure']):.2f} kPa); velocities set to 0")
+        self.runner.maybe(self)
+
+    def progress(self):
+        return min(1.0, (self.O.iter - self.start) / max(1, self.cfg.loose_stir_steps))
+
+    def status(self):
+        return f"p={units.kPa(self.st.last_p):.2f} kPa"

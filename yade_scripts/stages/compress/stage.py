@@ -28,14 +28,14 @@ from yade_scripts.scene.observe import Spheres
 from yade_scripts.stages.compress.compaction import Compact, Relax
 from yade_scripts.stages.compress.config import CompressConfig
 from yade_scripts.stages.compress.handover import Fade, Hold, Load
-from yade_scripts.stages.compress.loose import dilate, dilation_factor
+from yade_scripts.stages.compress.loose import Stir, dilate, dilation_factor
 from yade_scripts.stages.compress.strain import Isotropize, Strain
 from yade_scripts.stages.skeleton import (TAG_PHASE, Instability, RunControl, Stage, at_first_tick, input_checkpoint,
                                           input_parameters, save_atomic)
 
 #: the phases by name (``densify`` is a frictionless :class:`Hold`, ``rehold`` the strain route's last one)
 PHASES = {"compact": Compact, "relax": Relax, "load": Load, "fade": Fade, "hold": Hold, "strain": Strain,
-          "isotropize": Isotropize}
+          "isotropize": Isotropize, "stir": Stir}
 #: the routes that start with gravity off, from a compaction (no hand-over of a heap)
 COMPACTING = ("compaction", "loose")
 
@@ -113,6 +113,8 @@ class CompressStage(Stage):
             if cfg.route == "loose":
                 prm.update(loose_phi_bulk=cfg.loose_phi_bulk, dilation=self.meta["dilation"],
                            phi_bulk_input=self.meta["phi_bulk_input"], p_handover=cfg.p_handover,
+                           loose_stir_steps=cfg.loose_stir_steps, loose_stir_speed=cfg.loose_stir_speed,
+                           loose_stir_seed=cfg.loose_stir_seed,
                            hold_max_steps=cfg.hold_max_steps, wall_speed=cfg.wall_speed)
         else:
             prm.update(p_handover=cfg.p_handover, load_steps=cfg.load_steps, fade_steps=cfg.fade_steps,

@@ -88,9 +88,11 @@ class Strain(Phase):
 
     def progress(self):
         m, cfg = self.st.meta, self.cfg
-        phi0 = m.setdefault("strain_phi0", m.get("strain_phi_bulk", float("nan")))
-        phi = m.get("strain_phi_bulk", phi0)
-        if not (math.isfinite(phi0) and cfg.phi_bulk_target > phi0):
+        if "strain_phi_bulk" not in m:
+            return 0.0
+        phi = m["strain_phi_bulk"]
+        phi0 = m.setdefault("strain_phi0", phi)     # the first measurement
+        if not cfg.phi_bulk_target > phi0:
             return min(1.0, (self.O.iter - self.start) / cfg.densify_max_steps)
         return max(0.0, min(1.0, (phi - phi0) / (cfg.phi_bulk_target - phi0)))
 

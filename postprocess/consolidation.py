@@ -1,0 +1,123 @@
+"""The consolidation of triaxial products compared: the state at P and the strength, ramp against step.
+
+One row per triaxial product: how it was consolidated (``consolidation``, its ramp's steps and
+rate), the confined state at P (the last record of the confinement path: sliding fraction, mean
+mobilised friction, φ_box, Z, ε; φ_bulk and Z without rattlers from the shear's first record),
+and the strength of the shear when it has one (the peak q/p of the control ticks, q/p at the
+fixed strain ε_q = 0.03, the q_T-plateau yield point). Rows of one preparation, P, consolidation
+and ramp rate are averaged over their seeds (mean ± standard error), which is the convergence
+check of docs/preparations.md ("Consolidation"): a state at P that moves by less than its seed
+scatter when the ramp is doubled.
+
+Usage::
+
+    python -m postprocess.consolidation runs/aniso-N2000-s*/hertz/triax_P*.h5 [--csv out.csv]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+
+import numpy as np
+
+from postprocess.contract import conventions as C
+from postprocess.contract.h5md import Product
+from postprocess.contract.units import kPa
+from postprocess.mobilisation import confinement_path
+from postprocess.yieldpoint.measures import FIXED_STRAIN, strain_yield
+from postprocess.yieldpoint.results import PlateauNotReached
+
+#: the state at P and the strength, in the order of the table
+STATE = ("sliding_fraction", "mobilisation_mean", "above_090", "phi_box", "phi_bulk", "Z", "Z_nonrattler", "eps")
+STRENGTH = ("peak_q_over_p", "q_over_p_fixed", "yield_q_over_p")
+KEYS = ("preparation", "model", "N", "seed", "P_Pa", "consolidation", "ramp_steps", "ramp_steps_per_decade",
+        "confine_steps") + STATE + STRENGTH + ("path",)
+
+
+def row(path):
+    """The table row of one triaxial product (NaN where it has no such record)."""
+    c = confinement_path(path)
+    with Product(path) as p:
+        prm, s = dict(p.parameters), dict(p.summary)
+        first = {k: float(p.series(k)[2][0]) for k in ("solid_fraction_bulk", "coordination_nonrattler")}
+        eq, q, pm = _shear(p)
+    ramp = int(prm.get("confine_ramp_steps", 0))
+    out = {"preparation": prm.get("compaction_end", ""), "model": prm.get("model", ""), "N": int(prm.get("N", -1)),
+           "seed": int(prm.get("seed", -1)), "P_Pa": float(prm["P"]),
+           "consolidation": prm.get("consolidation", "ramp" if ramp else "step"), "ramp_steps": ramp,
+           "ramp_steps_per_decade": int(prm.get("ramp_steps_per_decade", 0)) if ramp else 0,
+           "confine_steps": int(s.get("confine_steps") or -1),
+           "sliding_fraction": float(c.sliding_fraction[-1]), "mobilisation_mean": float(c.mobilisation_mean[-1]),
+           "above_090": float(c.above_090[-1]), "phi_box": float(c.solid_fraction[-1]),
+           "phi_bulk": first["solid_fraction_bulk"], "Z": float(c.coordination[-1]),
+           "Z_nonrattler": first["coordination_nonrattler"], "eps": float(c.fabric_eps[-1]),
+           "peak_q_over_p": float(s.get("peak_q_over_p", np.nan)),
+           "yield_q_over_p": float(s["yield_q_over_p"]) if s.get("yield_reached") else np.nan, "path": path}
+    try:
+        out["q_over_p_fixed"] = strain_yield(eq, q, pm).q_over_p
+    except PlateauNotReached:
+        out["q_over_p_fixed"] = np.nan
+    return out
+
+
+def _shear(p):
+    """Deviatoric strain (from the confined box), the paper's q and p of the shear records [1, Pa, Pa]."""
+    sig = p.series("stress")[2]
+    return C.deviatoric_strain(p.series("strain")[2]), C.deviator_q(sig), C.mean_pressure(sig)
+
+
+def groups(rows):
+    """Rows grouped by (preparation, model, N, P, consolidation, rate): {key: [rows]} in first-seen order."""
+    out = {}
+    for r in rows:
+        key = (r["preparation"], r["model"], r["N"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"])
+        out.setdefault(key, []).append(r)
+    return out
+
+
+def mean_se(values):
+    """Mean and standard error of the finite ``values`` (SE NaN for fewer than two)."""
+    v = np.asarray([x for x in values if np.isfinite(x)], float)
+    if not v.size:
+        return np.nan, np.nan
+    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else np.nan
+
+
+def text(rows):
+    """The seed means of every group as aligned lines (P in kPa)."""
+    cols = STATE + STRENGTH
+    out = [f"{'prep':<12} {'P':>5} {'consol':<6} {'/dec':>6} {'n':>2} " + " ".join(f"{c[:12]:>15}" for c in cols)]
+    for (prep, model, N, P, cons, rate), rs in groups(rows).items():
+        cells = []
+        for c in cols:
+            m, se = mean_se([r[c] for r in rs])
+            cells.append(f"{m:>8.4f}±{se:<6.4f}" if np.isfinite(se) else f"{m:>15.4f}")
+        out.append(f"{prep:<12} {kPa(P):>5.0f} {cons:<6} {rate:>6} {len(rs):>2} " + " ".join(cells))
+    return "\n".join(out)
+
+
+def main(argv=None):
+    """``python -m postprocess.consolidation <triaxial products>``: print the seed means (and write the rows)."""
+    ap = argparse.ArgumentParser(prog="python -m postprocess.consolidation", description=__doc__.split("\n")[0])
+    ap.add_argument("products", nargs="+")
+    ap.add_argument("--csv", help="write every row to this CSV")
+    a = ap.parse_args(argv)
+    rows = []
+    for path in a.products:
+        try:
+            rows.append(row(path))
+        except (KeyError, OSError, ValueError) as e:
+            print(f"consolidation: {path}: skipped ({e})", file=sys.stderr)
+    rows.sort(key=lambda r: (r["preparation"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"], r["seed"]))
+    print(text(rows))
+    if a.csv:
+        with open(a.csv, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=KEYS)
+            w.writeheader()
+            w.writerows(rows)
+    return 0 if rows else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
