@@ -25,7 +25,7 @@ from postprocess.contract import conventions as C
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
 from postprocess.mobilisation import confinement_path
-from postprocess.yieldpoint.measures import FIXED_STRAIN, strain_yield
+from postprocess.yieldpoint.measures import strain_yield
 from postprocess.yieldpoint.results import PlateauNotReached
 
 #: the state at P and the strength, in the order of the table

@@ -81,4 +81,8 @@ def test_locked_rebuilds_what_make_found_out_of_date_and_keeps_only_a_current_pr
         assert ran() == runs, err
         assert ("from the current input; kept" in err) if current else ("but its input" in err and "rebuilding" in err)
     killed = [PY, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGTERM)"]
-    assert R.locked(str(in_tmp / "runs" / "other.h5"), killed) == 128 + 15   # a shell's status, not Python's -15
+    # a stage killed before its handlers were installed stopped cleanly too: the documented 130, said
+    assert R.locked(str(in_tmp / "runs" / "other.h5"), killed) == 130
+    assert "interrupted (SIGTERM) while its stage started" in capsys.readouterr().err
+    crashed = [PY, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"]
+    assert R.locked(str(in_tmp / "runs" / "other.h5"), crashed) == 128 + 11   # a shell's status, not Python's -11

@@ -158,5 +158,7 @@ def test_bad_lateral_ratio_refused_before_any_work(tmp_path):
         cfg = CellConfig(str(tmp_path / "none.h5"), str(tmp_path / "c.h5"), lateral_ratio=bad)
         with pytest.raises(PRM.ParameterError, match=r"lateral_ratio=.*allowed 0 ≤ lateral_ratio ≤ 1"):
             cfg.validate()
-    CellConfig(str(tmp_path / "none.h5"), str(tmp_path / "c.h5"), lateral_ratio=0.0).validate()
+    from yade_scripts.packing.check import PackingError
+    with pytest.raises(PackingError, match="none.h5"):   # the ratio accepted, the packing is checked next
+        CellConfig(str(tmp_path / "none.h5"), str(tmp_path / "c.h5"), lateral_ratio=0.0).validate()
     assert not os.listdir(tmp_path)

@@ -206,8 +206,7 @@ class CellConfig:
     lateral_ratio: float | None = None
 
     def validate(self):
-        """Check the ranges and the packing's spheres (before any YADE work); return ``self``."""
-        packing_check.check_spheres(self.packing)
+        """Check the ranges, then the packing's spheres (before any YADE work); return ``self``."""
         PRM.validate_compress(0.64, self.mu_compaction or 0.0, self.inertial_number, self.model, self.dt_safety,
                               self.p_cap, "servo")
         for name, v in (("slab_floor", self.slab_floor), ("slab_top", self.slab_top)):
@@ -216,6 +215,7 @@ class CellConfig:
         if self.lateral_ratio is not None and not 0.0 <= self.lateral_ratio <= 1.0:
             raise PRM.ParameterError(f"lateral_ratio={self.lateral_ratio!r}: allowed 0 ≤ lateral_ratio ≤ 1 "
                                      f"(x, y compaction rate relative to z's)")
+        packing_check.check_spheres(self.packing)
         return self
 
 
