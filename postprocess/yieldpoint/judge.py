@@ -80,6 +80,8 @@ def judge(x, y, ys, onset, *, window, min_len, mser, settings, extra):
     start = _approach_start(ys, onset, res.value, rise, settings.tol)
     fit = approach_fit(x, y, start) if n - start >= 10 else None
     extra["approach_start"] = int(start)
+    if fit is not None and _misfits(x, y, onset, start, fit, seg, extra) > settings.misfit_ratio:
+        fit = None    # not the record's shape: neither the asymptote test nor the surrogates use it
     reason = _drift_reason(x, seg, onset, res.value, rise, settings.drift_tol, settings.drift_t, extra)
     if reason is None and settings.approach_z and fit is not None:
         reason = _asymptote_reason(x, start, fit, res.value, res.stderr_stat, rise, settings.tol,
@@ -167,6 +169,23 @@ def approach_fit(x, y, start):
     J = np.column_stack([np.ones_like(xs), E[k], a * E[k] * xs / (lam * lam)])
     cov = np.linalg.pinv(J.T @ J) * np.var(r, ddof=3) * statistical_inefficiency(r)
     return v, float(np.sqrt(max(cov[0, 0], 0.0))), a, lam, model
+
+
+def _misfits(x, y, onset, start, fit, seg, extra):
+    """How badly the exponential approach ``fit`` describes the record from ``start``: the
+    mean squared residual about it over the plateau's (detrended) noise variance.
+
+    A straight rise to a sharp knee is no exponential approach: the residuals about the fit
+    are then well above the plateau's own noise (ratios of 20–35 on the knees of
+    :func:`postprocess.yieldpoint.synthetic.knee`, ~1 on an exponential rise), and the fitted
+    level's error is the misfit's, not the record's. Written to ``extra["approach_misfit"]``.
+    """
+    if seg.size <= 3:
+        return 0.0
+    r = y[start:] - fit[4]
+    ratio = float(np.mean(r * r)) / max(float(np.var(detrended(x[onset:], seg))), 1e-300)
+    extra["approach_misfit"] = ratio
+    return ratio
 
 
 def _approach_start(ys, onset, val, rise, tol):

@@ -111,6 +111,11 @@ class PlateauSettings:
     late_fraction : float
         Smallest fraction of the record a plateau may cover if MSER's first onset was too
         early and the search moved on (``mser``).
+    misfit_ratio : float
+        An exponential approach whose mean squared residual exceeds this many times the
+        plateau's noise variance is not the record's shape (a straight rise to a sharp knee):
+        it is set aside, for the asymptote test and the surrogates' shape alike
+        (:func:`postprocess.yieldpoint.judge.judge`; docs/plateau.md).
     """
 
     method: str = DEFAULT_METHOD
@@ -129,6 +134,7 @@ class PlateauSettings:
     approach_z: float = 2.0
     min_neff: float = 5.0
     late_fraction: float = 0.25
+    misfit_ratio: float = 2.0
 
 
 _KNOBS = tuple(f.name for f in dataclasses.fields(PlateauSettings))

@@ -240,3 +240,36 @@ def adversarial(kind, seed=0, phi=0.9, noise=0.03, n=1000, x_max=0.1):
         raise ValueError(f"unknown adversarial kind {kind!r}; choose from {ADVERSARIAL}")
     s.kind = kind
     return s
+
+
+#: kinds of :func:`knee`
+KNEES = ("sharp", "smooth")
+
+
+def knee(kind="sharp", plateau_fraction=0.6, noise=0.02, phi=0.5, n=200, seed=0, amplitude=100e3,
+         x_max=0.1, p0=800e3):
+    """A rise to a plateau that covers ``plateau_fraction`` of the record.
+
+    ``"sharp"``: a straight rise A x/x_k that stops at the knee x_k = (1 − fraction) x_max;
+    ``"smooth"``: A (1 − e^{−x ln 50/x_k}), whose 2 % settling strain is x_k. AR(1) noise of
+    ``noise`` × A (lag-1 correlation ``phi``) on q_T; p and q beside it as in :func:`make`.
+    A straight rise is not an exponential approach: a detector must still find its plateau.
+
+    Returns
+    -------
+    Synthetic
+        ``kind = "knee-<kind>"``.
+    """
+    if kind not in KNEES:
+        raise ValueError(f"unknown knee kind {kind!r}; choose from {KNEES}")
+    rng = np.random.default_rng(seed)
+    x = np.linspace(0.0, x_max, n)
+    xk = (1.0 - plateau_fraction) * x_max
+    f = amplitude * (np.minimum(x / xk, 1.0) if kind == "sharp" else 1.0 - np.exp(-x * np.log(50.0) / xk))
+    y = f + ar1(n, phi, noise * amplitude, rng)
+    q_true = 0.3 * p0 * f / amplitude + 0.5 * p0 * x
+    q = q_true + ar1(n, phi, noise * 0.3 * p0, rng)
+    p = p0 + ar1(n, phi, 0.005 * p0, rng)
+    i = settling_index(f, amplitude)
+    return Synthetic(x=x, f=f, y=y, plateau=amplitude, onset_index=i, onset_strain=float(x[i]), p=p, q=q,
+                     q_true=q_true, p0=p0, kind=f"knee-{kind}")
