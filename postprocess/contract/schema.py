@@ -104,6 +104,28 @@ OBSERVABLES = {s.name: s for s in (
            "confinement: mean over loaded particle contacts of m = |F_t|/(μ F_n) (postprocess.contract.measures)"),
     Series("confine_mobilisation_above_090", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.9"),
     Series("confine_mobilisation_above_099", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.99"),
+    Series("confine_friction_dissipation", (), "J",
+           "confinement: energy dissipated by contact sliding since the equilibration began (the contact "
+           "law's accounting, yade_scripts.scene.fine.friction_dissipation); NaN before it"),
+    # the shear's fine records, geometric in ε_q from fine_from until the regular records take over
+    # (yade_scripts.scene.fine.FineProbe: YADE's C++ sums); products made before them have none
+    Series("fine_strain", (3,), "1", "fine record: ln(L_i/L0_i) of the box, tension-positive (as strain)"),
+    Series("fine_stress", (3, 3), "Pa", "fine record: wall stress (as stress), tension-positive"),
+    Series("fine_stress_normal", (3, 3), "Pa",
+           "fine record: normal-force part of the contact stress (YADE normalShearStressTensors, wall "
+           "contacts' lever arm centre to mid-overlap as stress_normal's), tension-positive"),
+    Series("fine_stress_tangential", (3, 3), "Pa",
+           "fine record: tangential-force part of the contact stress (YADE normalShearStressTensors, "
+           "lever arm r1 + r2; frictionless walls add none), tension-positive"),
+    Series("fine_sliding_fraction", (), "1",
+           "fine record: fraction of particle contacts that slid at the last step (Hertz–Mindlin isSliding; "
+           "NaN for the linear law)"),
+    Series("fine_friction_dissipation", (), "J",
+           "fine record: energy dissipated by contact sliding since the shear started (Mindlin "
+           "frictionDissipation with calcEnergy; linear plasticDissipation); NaN once its accounting is off"),
+    Series("fine_sliding_interior", (), "1",
+           "fine record: fraction of loaded particle contacts with both spheres interior_depth mean diameters "
+           "from every wall at |F_t| ≥ (1 − 1e-6) μ F_n; NaN if not recorded (interior_depth = 0)"),
 )}
 
 PARTICLE_SERIES = {s.name: s for s in (

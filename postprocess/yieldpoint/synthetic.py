@@ -273,3 +273,130 @@ def knee(kind="sharp", plateau_fraction=0.6, noise=0.02, phi=0.5, n=200, seed=0,
     i = settling_index(f, amplitude)
     return Synthetic(x=x, f=f, y=y, plateau=amplitude, onset_index=i, onset_strain=float(x[i]), p=p, q=q,
                      q_true=q_true, p0=p0, kind=f"knee-{kind}")
+
+
+# ------------------------------------------------------------------------------------------
+# records with a planted elastic limit
+# ------------------------------------------------------------------------------------------
+@dataclass
+class ElasticRecord:
+    """A small-strain shear record with a planted elastic limit.
+
+    Attributes
+    ----------
+    eps_q : ndarray
+        Deviatoric strain of the records (0, then geometric).
+    q, p : ndarray
+        The paper's q and the mean pressure with noise [Pa].
+    q_true, p_true : ndarray
+        Noise-free q and p [Pa].
+    dissipation, sliding : ndarray
+        Cumulative frictional dissipation [J] and sliding fraction, with noise.
+    eps_p_true : ndarray
+        Noise-free irreversible deviatoric strain.
+    volume : float
+        Sample volume [m³].
+    q_yield : float
+        The planted elastic limit [Pa]: ε_q^p = 0 below it.
+    G0 : float
+        The elastic tangent dq/dε_q [Pa].
+    p0 : float
+        Noise-free p at ε_q = 0 [Pa].
+    """
+
+    eps_q: np.ndarray
+    q: np.ndarray
+    p: np.ndarray
+    q_true: np.ndarray
+    p_true: np.ndarray
+    dissipation: np.ndarray
+    sliding: np.ndarray
+    eps_p_true: np.ndarray
+    volume: float
+    q_yield: float
+    G0: float
+    p0: float
+    params: dict
+
+    @property
+    def planted_q_over_p(self):
+        """q/p at the planted limit (p there from the noise-free p)."""
+        return float(self.q_yield / np.interp(self.q_yield, self.q_true, self.p_true))
+
+    def true_at(self, kind="offset", level=1e-4):
+        """Noise-free q/p where the noise-free indicator reaches ``level``: the value a
+        measure defined by that indicator estimates (ε_q^p for ``offset``, the excess
+        dissipation / (p V) for ``dissipation``, the rise of the sliding fraction for ``sliding``)."""
+        if kind == "offset":
+            ind = self.eps_p_true
+        elif kind == "dissipation":
+            ind = self.params["w_plastic_true"]
+        elif kind == "sliding":
+            ind = self.params["s_true"] - self.params["s0"]
+        else:
+            raise ValueError(kind)
+        k = int(np.nonzero(ind < level)[0][-1])
+        t = (level - ind[k]) / (ind[k + 1] - ind[k])
+        e = self.eps_q[k] + t * (self.eps_q[k + 1] - self.eps_q[k])
+        return float(np.interp(e, self.eps_q, self.q_true / self.p_true)), float(e)
+
+
+def elastic_limit_record(q_over_p_yield=0.08, p0=800e3, G0_over_p=150.0, q_over_p_max=0.3,
+                         hardening=2e-3, m=1.5, n=130, eps_first=1e-5, eps_max=0.01, noise_q=0.002,
+                         noise_p=0.001, phi=0.5, p_drift=0.0, q_drift=0.0, s0=0.15, s_gain=0.5,
+                         s_scale=2e-3, noise_s=0.003, r0=0.0, noise_w=0.0, volume=1e-8, seed=0):
+    """A shear record with a planted elastic limit q_y = ``q_over_p_yield`` × p0.
+
+    The strain is elastic below q_y and elastic plus irreversible above:
+
+        ε_q = q/G_0 + ε_q^p(q),   ε_q^p = h ((q − q_y)₊ / (q_max − q))^m,
+
+    (h = ``hardening`` [strain], q_max the strength it tends to), inverted on the record
+    grid: 0, then ``n − 1`` records geometric from ``eps_first`` to ``eps_max``. Beside it:
+
+    * p = p0 (1 + ``p_drift`` ε_q/ε_max) and q + ``q_drift`` p0 ε_q/ε_max (the servo's slow drift,
+      a q creeping with the record), each with AR(1) noise (``noise_q``, ``noise_p`` × p0,
+      lag-1 correlation ``phi`` between records);
+    * the dissipation D = V ∫ 2 q dε_q^p + ``r0`` p V ε_q (all irreversible work dissipated by
+      sliding, plus the confined baseline rate r0), with AR(1) noise ``noise_w`` p V;
+    * the sliding fraction s0 + ``s_gain`` (1 − e^{−ε_q^p/``s_scale``}) with noise ``noise_s``.
+
+    Returns
+    -------
+    ElasticRecord
+    """
+    rng = np.random.default_rng(seed)
+    x = np.r_[0.0, np.geomspace(eps_first, eps_max, n - 1)]
+    qy, qm, G0 = q_over_p_yield * p0, q_over_p_max * p0, G0_over_p * p0
+
+    def eps_of(qq):
+        ep = hardening * (np.maximum(qq - qy, 0.0) / (qm - qq)) ** m
+        return qq / G0 + ep
+
+    # invert ε(q) (monotone) by bisection on every record at once
+    lo, hi = np.zeros_like(x), np.full_like(x, qm * (1 - 1e-12))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        big = eps_of(mid) > x
+        hi = np.where(big, mid, hi)
+        lo = np.where(big, lo, mid)
+    qt = 0.5 * (lo + hi)
+    ep = np.maximum(x - qt / G0, 0.0)
+    ep[qt <= qy] = 0.0
+    pt = p0 * (1.0 + p_drift * x / eps_max)
+    qt_obs = qt + q_drift * p0 * x / eps_max
+    # plastic work per unit volume: ∫ 2 q dε^p (trapezoid on the grid)
+    dw = np.r_[0.0, np.cumsum(0.5 * (qt[1:] + qt[:-1]) * 2.0 * np.diff(ep))]
+    w_pl = dw / pt                      # W / (p V)
+    D = volume * dw + r0 * pt * volume * x + (ar1(n, phi, noise_w * p0 * volume, rng) if noise_w else 0.0)
+    s_true = s0 + s_gain * (1.0 - np.exp(-ep / s_scale))
+    s = s_true + ar1(n, phi, noise_s, rng)
+    q = qt_obs + ar1(n, phi, noise_q * p0, rng)
+    p = pt + ar1(n, phi, noise_p * p0, rng)
+    prm = dict(q_over_p_yield=q_over_p_yield, p0=p0, G0_over_p=G0_over_p, q_over_p_max=q_over_p_max,
+               hardening=hardening, m=m, n=n, noise_q=noise_q, noise_p=noise_p, phi=phi, p_drift=p_drift,
+               q_drift=q_drift, s0=s0, r0=r0, seed=seed, w_plastic_true=w_pl, s_true=s_true)
+    return ElasticRecord(eps_q=x, q=q, p=p, q_true=qt_obs, p_true=pt, dissipation=D, sliding=s,
+                         eps_p_true=ep, volume=volume, q_yield=qy, G0=G0, p0=p0, params=prm)
+
+

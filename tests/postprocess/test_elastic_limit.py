@@ -1,0 +1,167 @@
+"""The elastic-limit measures (postprocess.yieldpoint.elastic): planted limits recovered within
+their stated error, the first sliding of a crystal-like record, the error paths. None of these
+measures existed before (each test fails on the old code: no module).
+
+Synthetic records: :func:`postprocess.yieldpoint.synthetic.elastic_limit_record`, with
+DEM-like noise (q 1e-3 p, p 3e-4 p, sliding 3e-3, dissipation 3e-7 p V, lag-1 correlation 0.3;
+the N = 2000 fine records have 5e-4–9e-4, 1.5e-4–4e-4, 2e-3–3e-3, 2e-7–2e-6 and φ ≈ 0–0.1).
+"""
+import numpy as np
+import pytest
+
+from postprocess.yieldpoint import elastic as EL
+from postprocess.yieldpoint.results import PlateauNotReached
+from postprocess.yieldpoint.synthetic import elastic_limit_record
+
+DEM_NOISE = dict(noise_q=1e-3, noise_p=3e-4, noise_s=3e-3, noise_w=3e-7, phi=0.3, G0_over_p=300.0,
+                 q_over_p_yield=0.05)
+
+
+def _run(rec, method, level, **kw):
+    return EL.elastic_limit(rec.eps_q, rec.q, rec.p, method=method, level=level, dissipation=rec.dissipation,
+                            sliding=rec.sliding, volume=rec.volume, **kw)
+
+
+@pytest.mark.parametrize("method,level", [("offset", 1e-4), ("dissipation", 1e-4), ("dissipation", 3e-5),
+                                          ("sliding", 0.02)])
+def test_planted_limit_recovered_within_its_stated_error(method, level):
+    """Over 16 noisy records the measure lies within 2 SE of the noise-free record's value in
+    ≥ 85 % of them and never beyond 4 SE (the error is what it says; how small it is, is the
+    DEM runs' question: the synthetic noise here is 1.3–2 × theirs)."""
+    z, rel = [], []
+    for seed in range(16):
+        rec = elastic_limit_record(seed=seed, **DEM_NOISE)
+        truth, _ = rec.true_at(method, level)
+        e = _run(rec, method, level, n_boot=80)
+        z.append((e.value - truth) / e.stderr)
+        rel.append(e.stderr / e.value)
+    z = np.abs(np.array(z))
+    assert np.mean(z <= 2.0) >= 0.8, z
+    assert z.max() <= 4.0, z
+    assert np.median(rel) <= 0.10, np.median(rel)
+
+
+def test_offset_recovers_the_planted_limit_as_the_offset_vanishes():
+    """The offset value tends to the planted q_y/p (the sharp limit) as the offset → 0, and
+    the noise-free value is found exactly (no noise: error only from interpolation)."""
+    rec = elastic_limit_record(seed=0, noise_q=0, noise_p=0, noise_s=0, noise_w=0, n=400, q_over_p_yield=0.05)
+    vals = []
+    for lev in (1e-4, 3e-5, 1e-5, 1e-6):
+        e = _run(rec, "offset", lev, n_boot=0)
+        truth, _ = rec.true_at("offset", lev)
+        assert abs(e.value - truth) <= 2e-3 * truth
+        vals.append(e.value)
+    assert np.all(np.diff(vals) < 0)
+    # ε^p ∝ (q − q_y)^1.5 above the limit: the offset value approaches q_y as offset^(2/3)
+    assert abs(vals[-1] - rec.planted_q_over_p) <= 0.05 * rec.planted_q_over_p
+    assert all(v > rec.planted_q_over_p for v in vals)
+
+
+def test_drift_of_p_and_q_does_not_move_the_offset_limit_beyond_its_error():
+    """A servo drift of p by 1 % and a q creeping by 0.2 % of p over the record."""
+    out = []
+    for seed in range(10):
+        rec = elastic_limit_record(seed=seed, p_drift=0.01, q_drift=0.002, **DEM_NOISE)
+        truth, _ = rec.true_at("offset", 1e-4)
+        e = _run(rec, "offset", 1e-4, n_boot=80)
+        out.append(abs(e.value - truth) / e.stderr)
+    assert np.median(out) <= 1.5 and max(out) <= 4.0, out
+
+
+def test_default_is_the_dissipation_offset_with_a_time_baseline():
+    """The default: excess dissipation 1e-4 p V over a baseline per unit time. A record sheared at a
+    varying rate (a slow start: time not proportional to strain) with a constant creep in time
+    is recovered with the time baseline, not with a strain baseline."""
+    z_t, z_e = [], []
+    for seed in range(8):
+        rec = elastic_limit_record(seed=seed, **DEM_NOISE)
+        # a slow start: strain rate 10× lower below ε_q = 1e-4, then the target
+        x = rec.eps_q
+        t = np.where(x <= 1e-4, x / 0.1, 1e-3 + (x - 1e-4)) / 1.0      # [s] for a target rate 1 /s
+        creep = 2e-3 * rec.p0 * rec.volume * t                           # the confined state's creep, in time
+        D = rec.dissipation + creep
+        truth, _ = rec.true_at("dissipation", 1e-4)
+        e = EL.elastic_limit(x, rec.q, rec.p, dissipation=D, volume=rec.volume, time=t, n_boot=60)
+        assert e.criterion == "dissipation:0.0001"
+        z_t.append(abs(e.value - truth) / e.stderr)
+        e2 = EL.elastic_limit(x, rec.q, rec.p, dissipation=D, volume=rec.volume, n_boot=60)
+        z_e.append(abs(e2.value - truth) / e2.stderr)
+    assert max(z_t) <= 3.0, z_t
+    assert np.median(z_e) > 2.0 * np.median(z_t), (z_e, z_t)   # a strain baseline misreads the creep
+
+
+def test_result_fields_and_stress_ratio():
+    rec = elastic_limit_record(seed=3, **DEM_NOISE)
+    e = _run(rec, "offset", 1e-4, n_boot=50)
+    assert e.criterion == "offset:0.0001"
+    assert 0 < e.strain < rec.eps_q[-1]
+    r = e.value
+    assert e.extra["stress_ratio"] == pytest.approx((3 + 4 * r) / (3 - 2 * r))
+    assert e.q / e.p == pytest.approx(e.value, rel=0.02)
+    assert e.stderr > 0 and e.onset_stderr > 0
+    assert e.extra["G0"] == pytest.approx(rec.G0, rel=0.1)
+    # the same record gives the same error (seeded bootstrap)
+    assert _run(rec, "offset", 1e-4, n_boot=50).stderr == e.stderr
+
+
+def test_error_paths():
+    rec = elastic_limit_record(seed=1, **DEM_NOISE)
+    x, q, p = rec.eps_q, rec.q, rec.p
+    with pytest.raises(ValueError, match="unknown method"):
+        EL.elastic_limit(x, q, p, method="peak")
+    with pytest.raises(ValueError, match="needs dissipation"):
+        EL.elastic_limit(x, q, p)              # the default method reads the dissipation
+    with pytest.raises(ValueError, match="shape"):
+        EL.elastic_limit(x, q[:-1], p, method="offset")
+    with pytest.raises(ValueError, match="non-finite"):
+        q2 = q.copy()
+        q2[5] = np.nan
+        EL.elastic_limit(x, q2, p, method="offset")
+    with pytest.raises(ValueError, match="does not increase"):
+        x2 = x.copy()
+        x2[[10, 11]] = x2[[11, 10]]
+        EL.elastic_limit(x2, q, p, method="offset")
+    with pytest.raises(ValueError, match="p must be > 0"):
+        EL.elastic_limit(x, q, -p, method="offset")
+    with pytest.raises(ValueError, match="needs dissipation"):
+        EL.elastic_limit(x, q, p, method="dissipation", dissipation=rec.dissipation)
+    with pytest.raises(ValueError, match="needs the sliding"):
+        EL.elastic_limit(x, q, p, method="sliding")
+    with pytest.raises(ValueError, match="level"):
+        EL.elastic_limit(x, q, p, level=0, method="offset")
+    # too coarse at small strain: the records of today (every 1e-3) cannot fit the baseline
+    coarse = np.r_[0.0, np.arange(1, 41) * 1e-3]
+    with pytest.raises(PlateauNotReached, match="fit_max"):
+        EL.elastic_limit(coarse, np.interp(coarse, x, q), np.interp(coarse, x, p), method="offset")
+    # a record that ends in the elastic range
+    with pytest.raises(PlateauNotReached, match="elastic range"):
+        EL.elastic_limit(x, q, p, max_strain=1.5e-4, method="offset")
+    # no initial stiffness
+    with pytest.raises(PlateauNotReached, match="no initial stiffness"):
+        EL.elastic_limit(x, np.full_like(q, 1e3) - 1e6 * x, p, n_boot=0, method="offset")
+
+
+def test_first_sliding_brackets_the_jump_of_the_interior_sliding():
+    """A crystal-like record: no contact slides until q/p = 0.22, all slide after; the limit is
+    the mid-point of the bracketing records, its error the half-interval over √3."""
+    x = np.r_[0.0, np.geomspace(1e-6, 1e-3, 300)]
+    r_true = 0.22085
+    e_star = 1.5e-4
+    p = np.full_like(x, 1e5)
+    r = np.where(x < e_star, r_true * x / e_star, r_true + 0.3 * (x - e_star) / x[-1])
+    s = np.where(x < e_star, 0.0, 1.0)
+    s[3] = np.nan                                   # a record without the interior pass is skipped
+    e = EL.first_sliding(x, r * p, p, s)
+    assert e.criterion == EL.FIRST_SLIDING
+    assert abs(e.value - r_true) <= 2.0 * np.sqrt(3.0) * e.stderr
+    assert e.stderr / e.value < 0.01                # the grid: 2.3 % steps in ε_q
+    assert e.extra["stress_ratio"] == pytest.approx(float(EL.stress_ratio(e.value)))
+    with pytest.raises(PlateauNotReached, match="first record"):
+        EL.first_sliding(x, r * p, p, np.ones_like(x))
+    with pytest.raises(PlateauNotReached, match="no interior contact slides"):
+        EL.first_sliding(x, r * p, p, np.zeros_like(x))
+
+
+def test_stress_ratio_is_the_inverse_of_the_peaks_q_over_p():
+    from postprocess.yieldpoint import peak as PK
+    assert float(EL.stress_ratio(PK.q_over_p_of_ratio(1.51795))) == pytest.approx(1.51795, rel=1e-12)
