@@ -12,8 +12,10 @@
    shear took, in one ``O.run(n, True)``;
 3. prints both rates and the overhead ``1 − ours/bare`` (our control + recording cost), and
    the fraction of the shear's wall time spent inside the stage's PyRunner (measured by the
-   stage itself: the noise-free part of the overhead), split into the records, the plateau
-   checks and the control ticks (the rest), each per call and as a share of the shear.
+   stage itself: the noise-free part of the overhead), split into the records, the fine
+   records (docs/yield.md), the plateau checks and the control ticks (the rest), each per call
+   and as a share of the shear. The bare loop has the contact law's dissipation accounting
+   off (the stage has it on to ε_q = energy_to: part of the overhead).
 
 The bare loop is timed before and after the stage and averaged: the machine is shared,
 its speed drifts. Without ``--compressed`` a test scene of N spheres is made (a cloud
@@ -40,10 +42,12 @@ def bare_rate(confined, steps, P, rate):
     from yade_scripts.core.yadeenv import import_yade
     from yade_scripts.stages import skeleton as S
     from yade_scripts.scene.boundary import Walls
+    from yade_scripts.scene.fine import energy_on
     yade = import_yade()
     O = yade.O
     O.load(confined)
     O.engines = [e for e in O.engines if getattr(e, "label", "") != S.HOOK_LABEL]
+    energy_on(O, False)        # bare YADE: the confined checkpoint may have the law's accounting on
     Walls.detect(O).drive(O, (True, True, False), (-P, -P, -rate))
     n = sum(1 for b in O.bodies if b.shape.__class__.__name__ == "Sphere")
     t0 = time.time()
@@ -95,6 +99,7 @@ def main(argv=None):
     onset = int(s["yield_index"]) if "yield_index" in s else None
     sec, hook = float(s["shear_seconds_last_run"]), float(s["shear_hook_seconds_last_run"])
     rec, plat = float(s["shear_record_seconds_last_run"]), float(s["shear_plateau_seconds_last_run"])
+    fine, n_fine = float(s.get("shear_fine_seconds_last_run") or 0.0), int(s.get("shear_fine_records_last_run") or 0)
     ticks = shear_steps // int(prm["control_every"])
     n_rec = int(s["shear_records"]) - 1          # the first record is taken before the shear's clock
     res = {"N": n, "P_kPa": a.P_kPa, "I": a.I, "shear_steps": shear_steps, "records": len(steps),
@@ -102,8 +107,10 @@ def main(argv=None):
            "ours_particle_steps_per_s": ours, "bare_particle_steps_per_s": bare,
            "bare_runs": [b1, b2], "overhead": 1.0 - ours / bare,
            "hook_fraction": hook / sec, "record_fraction": rec / sec, "plateau_fraction": plat / sec,
-           "tick_fraction": (hook - rec - plat) / sec, "record_ms": 1e3 * rec / max(1, n_rec),
-           "tick_ms": 1e3 * (hook - rec - plat) / max(1, ticks), "shear_seconds": sec,
+           "tick_fraction": (hook - rec - plat - fine) / sec, "record_ms": 1e3 * rec / max(1, n_rec),
+           "fine_fraction": fine / sec, "fine_records": n_fine, "fine_ms": 1e3 * fine / max(1, n_fine),
+           "records_total_fraction": (rec + fine) / sec,
+           "tick_ms": 1e3 * (hook - rec - plat - fine) / max(1, ticks), "shear_seconds": sec,
            "load_average": [load0[0], os.getloadavg()[0]],
            "steps_to_plateau_onset": int(steps[onset] - steps[0]) if onset is not None else None,
            "yield_reached": bool(s.get("yield_reached")), "stop_reason": s.get("stop_reason")}
@@ -116,6 +123,8 @@ def main(argv=None):
     print(f"  time inside the stage's PyRunner (control, records, plateau checks): "
           f"{100 * res['hook_fraction']:.2f} % of the shear's wall time ({sec:.1f} s)")
     print(f"    records:        {100 * res['record_fraction']:.2f} % ({n_rec} records, {res['record_ms']:.1f} ms each)")
+    print(f"    fine records:   {100 * res['fine_fraction']:.2f} % ({n_fine} records, {res['fine_ms']:.1f} ms each)")
+    print(f"    all records:    {100 * res['records_total_fraction']:.2f} % of the shear (the bar: ≤ 5 %)")
     print(f"    plateau checks: {100 * res['plateau_fraction']:.2f} % ({1e3 * plat:.0f} ms in all)")
     print(f"    control ticks:  {100 * res['tick_fraction']:.2f} % ({ticks} ticks, {res['tick_ms']:.3f} ms each, "
           f"every {prm['control_every']} steps)")

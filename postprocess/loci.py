@@ -138,7 +138,19 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
         row.update(eps_q_fixed=FIXED_STRAIN, p_fixed_Pa=fx.p, q_fixed_Pa=fx.q)
     except PlateauNotReached:
         row["eps_q_fixed"] = FIXED_STRAIN   # the record ends before it: NaN (p, q)
+    row.update(elastic_columns(s))
     return row
+
+
+def elastic_columns(s):
+    """The runs table's elastic-limit columns from a product's ``/summary`` ``s`` (the stage's
+    measure, :mod:`postprocess.yieldpoint.elastic`; NaN if the product has none)."""
+    if not np.isfinite(float(s.get("elastic_limit_q_over_p", np.nan))):
+        return {"elastic_method": str(s.get("elastic_limit_method", ""))}
+    p, r = float(s["elastic_limit_p"]), float(s["elastic_limit_q_over_p"])
+    return {"elastic_method": str(s["elastic_limit_method"]), "eps_q_elastic": float(s["elastic_limit_eps_q"]),
+            "p_elastic_Pa": p, "p_elastic_err_Pa": p * float(s.get("p_dev_rms", 0.0)), "q_elastic_Pa": r * p,
+            "q_elastic_err_Pa": p * float(s["elastic_limit_q_over_p_stderr"])}
 
 
 # ------------------------------------------------------------------------------------------

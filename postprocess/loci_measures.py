@@ -14,6 +14,10 @@ them:
 ``fixed``
     (p, q) at a fixed deviatoric strain, ε_q = 0.03 (:func:`postprocess.yieldpoint.plateau.strain_yield`):
     reached by every record, so comparable between runs whatever stopped them.
+``elastic``
+    (p, q) at the elastic limit the product's summary reports (:mod:`postprocess.yieldpoint.elastic`:
+    the excess frictional dissipation reaching 1e-4 p V over the confined creep; docs/yield.md),
+    with its bootstrap error; products made before the fine records have none.
 
 The runs table's third measure, (p, q) where the sliding fraction first reaches a fixed
 threshold (:func:`postprocess.yieldpoint.plateau.sliding_yield`, 0.1), is not used: after the default
@@ -55,6 +59,8 @@ MEASURES = {
     "plateau": ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa", "onset of the q_T plateau (the paper's yield)"),
     "peak": ("p_peak_Pa", "q_peak_Pa", None, None, "peak of the paper's q (strength)"),
     "fixed": ("p_fixed_Pa", "q_fixed_Pa", None, None, "q/p at a fixed deviatoric strain (0.03)"),
+    "elastic": ("p_elastic_Pa", "q_elastic_Pa", "p_elastic_err_Pa", "q_elastic_err_Pa",
+                "elastic limit: excess frictional dissipation 1e-4 p V (docs/yield.md)"),
 }
 #: relative within-run error given to a measure that has none: a floor far below the seed
 #: scatter, so that the seed SD and the fit residuals make the intervals (see module docstring)

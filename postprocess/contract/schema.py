@@ -270,6 +270,14 @@ LOCI_RUNS = _SWEEP + (
     Column("q_fixed_Pa", "Pa", "f", "paper's q at the fixed strain"),
     Column("fabric_eps0", "1", "f", "fabric anisotropy ε at the start of the triaxial test (first record; "
            "NaN if not recorded)"),
+    # the elastic limit of the product's /summary (postprocess.yieldpoint.elastic; docs/yield.md): NaN for
+    # products made before the fine records
+    Column("elastic_method", "1", "s", "the elastic limit's criterion, e.g. dissipation:0.0001 (empty if none)"),
+    Column("eps_q_elastic", "1", "f", "deviatoric strain at the elastic limit"),
+    Column("p_elastic_Pa", "Pa", "f", "p at the elastic limit"),
+    Column("p_elastic_err_Pa", "Pa", "f", "its error: p × the rms deviation of p from P over the shear's ticks"),
+    Column("q_elastic_Pa", "Pa", "f", "paper's q at the elastic limit"),
+    Column("q_elastic_err_Pa", "Pa", "f", "its error: p × the bootstrap standard error of q/p"),
 )
 
 LOCI_POINTS = _SWEEP + (

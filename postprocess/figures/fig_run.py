@@ -5,15 +5,17 @@
 
 Writes ``PREFIX.png`` (default: the product path without ``.h5``); the yield point of the
 product's ``/summary`` (the q_T plateau onset found by :mod:`postprocess.yieldpoint.plateau`) is
-marked. ``--print`` prints the yield point (p, q, q/p with standard errors), the peak of
-the control ticks (:mod:`postprocess.yieldpoint.peak`) and the p-holding accuracy of the run, from the
-summary.
+marked. ``--print`` prints the yield point, the elastic limit (q/p with its standard error, the ε_q
+where it lies and the method: :mod:`postprocess.yieldpoint.elastic`), the q_T plateau and the
+peak of the control ticks (:mod:`postprocess.yieldpoint.peak`) beside it, and the p-holding
+accuracy of the run, from the summary.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
+from postprocess.yieldpoint import elastic as EL
 from postprocess.yieldpoint import peak as PK
 from postprocess.contract import units
 from postprocess.contract.h5md import Product
@@ -38,6 +40,9 @@ def make_figure(path):
         tag = "" if s.get("yield_reached") else " (partial)"
         ax.plot([s["yield_eps_q"]], [s["yield_q_over_p"]], "o", mfc="none", color="k",
                 label=f"yield{tag}: q/p = {s['yield_q_over_p']:.3f}")
+    if "elastic_limit_q_over_p" in s:
+        ax.plot([s["elastic_limit_eps_q"]], [s["elastic_limit_q_over_p"]], "s", mfc="none", color="C2",
+                label=f"elastic limit: q/p = {s['elastic_limit_q_over_p']:.3f}", gid="elastic limit")
     prm = c.parameters
     ax.set_xlabel(style.EPS_Q_LABEL)
     ax.set_ylabel("stress ratio, " + style.Q_DEF)
@@ -61,24 +66,42 @@ def fixed_strain_text(path):
 
 
 def yield_text(path):
-    """The yield point and p-holding line of a product's summary."""
+    """The result block of a product's summary: the elastic limit (the yield point), the q_T
+    plateau and the peak beside it, the fixed-strain measure, how well p was held."""
     with Product(path) as pr:
         s, prm = pr.summary, pr.parameters
+    lines = [str(path), "  " + (elastic_text(s) or "elastic limit: none recorded (a product made before the fine records)")]
+    if "yield_p" in s:
+        tag = "" if s.get("yield_reached") else " [PLATEAU NOT REACHED: partial estimate]"
+        lines.append(f"  q_T plateau (the paper's): q/p = {s['yield_q_over_p']:.4f} ± {s['yield_q_over_p_stderr']:.4f}, "
+                     f"p = {units.kPa(s['yield_p']):.1f} kPa, from ε_q = {s['yield_eps_q']:.4f} "
+                     f"({s['yield_criterion']}){tag}")
+    else:
+        lines.append(f"  q_T plateau: none ({s.get('yield_not_reached_reason', s.get('stop_reason', '?'))})")
     peak = PK.text(s)
-    peak = f"\n  {peak}" if peak else ""
-    peak += fixed_strain_text(path)
-    if "yield_p" not in s:
-        return f"{path}: no yield point recorded ({s.get('stop_reason', '?')}){peak}"
-    tag = "" if s.get("yield_reached") else "  [PLATEAU NOT REACHED: partial estimate]"
-    return (f"{path}\n  yield point (q_T plateau from ε_q = {s['yield_eps_q']:.4f}, {s['yield_criterion']}):"
-            f"{tag}\n"
-            f"    p   = {units.kPa(s['yield_p']):9.2f} ± {units.kPa(s['yield_p_stderr']):.2f} kPa\n"
-            f"    q   = {units.kPa(s['yield_q']):9.2f} ± {units.kPa(s['yield_q_stderr']):.2f} kPa  "
-            f"(paper's q = (σ_xx − σ_zz)/2)\n"
-            f"    q/p = {s['yield_q_over_p']:9.4f} ± {s['yield_q_over_p_stderr']:.4f}{peak}\n"
-            f"  p held at P = {units.kPa(float(prm['P'])):g} kPa within max {s['p_dev_max']:.2%}, "
-            f"rms {s['p_dev_rms']:.2%} (every {prm.get('control_every', '?')} steps); "
-            f"stop: {s.get('stop_reason', '?')}")
+    if peak:
+        lines.append(f"  {peak}")
+    fixed = fixed_strain_text(path)
+    if fixed:
+        lines.append(fixed.lstrip("\n"))
+    lines.append(f"  p held at P = {units.kPa(float(prm['P'])):g} kPa within max {s['p_dev_max']:.2%}, "
+                 f"rms {s['p_dev_rms']:.2%} (every {prm.get('control_every', '?')} steps); "
+                 f"stop: {s.get('stop_reason', '?')}")
+    return "\n".join(lines)
+
+
+def elastic_text(s):
+    """The elastic limit of a summary in two lines (``""`` if it has none)."""
+    method = s.get("elastic_limit_method")
+    if method is None:
+        return ""
+    if "elastic_limit_q_over_p" not in s:
+        return f"elastic limit: not found ({method}: {s.get('elastic_limit_not_reached_reason', '?')})"
+    kind, _, level = str(method).partition(":")
+    return (f"elastic limit (the yield point): q/p = {float(s['elastic_limit_q_over_p']):.4f} ± "
+            f"{float(s['elastic_limit_q_over_p_stderr']):.4f} at ε_q = {float(s['elastic_limit_eps_q']):.2e} "
+            f"(σ'_zz/σ'_lat = {float(s['elastic_limit_stress_ratio']):.4f})\n"
+            f"    method {method}: {EL.MEANING.get(kind, kind).format(level=level)}")
 
 
 def main(argv=None):

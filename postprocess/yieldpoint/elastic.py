@@ -384,3 +384,86 @@ def first_sliding(eps_q, q, p, sliding):
     return result(FIRST_SLIDING, i, 0.5 * (x[i - 1] + x[i]), value, abs(hi - lo) / (2.0 * np.sqrt(3.0)),
                   0.5 * (q[i - 1] + q[i]), 0.5 * (p[i - 1] + p[i]), (x[i] - x[i - 1]) / (2.0 * np.sqrt(3.0)),
                   x.size, extra)
+
+
+# ------------------------------------------------------------------------------------------
+# what a product reports
+# ------------------------------------------------------------------------------------------
+#: the ``/summary`` keys of the elastic limit (the triaxial product's and its JSON)
+SUMMARY_KEYS = ("elastic_limit_q_over_p", "elastic_limit_q_over_p_stderr", "elastic_limit_eps_q",
+                "elastic_limit_eps_q_stderr", "elastic_limit_stress_ratio", "elastic_limit_method",
+                "elastic_limit_p", "elastic_limit_q")
+
+
+def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None, n_boot=200):
+    """The elastic limit a triaxial product reports from its fine records.
+
+    The first sliding of the interior contacts (:func:`first_sliding`) where the product
+    records it (a crystal: ``fine_sliding_interior`` finite), else the default measure
+    (:func:`elastic_limit`, ``dissipation:1e-4`` with the creep baseline per unit time) on the
+    records whose dissipation was counted (to ``energy_to``) and whose strain increases.
+
+    Parameters
+    ----------
+    eps_q, q, p, time, dissipation, volume : array_like, shape (n,)
+        The fine records' deviatoric strain, the paper's q and p [Pa], time [s], frictional
+        dissipation since the shear started [J] and box volume [m³].
+    sliding_interior : array_like, shape (n,), optional
+        Their interior contacts' sliding fraction (NaN where not recorded).
+    n_boot : int
+        Surrogate records of the bootstrap.
+
+    Returns
+    -------
+    YieldPoint
+
+    Raises
+    ------
+    PlateauNotReached, ValueError
+        As :func:`elastic_limit` and :func:`first_sliding`.
+    """
+    x, q, p, t, D, V = (np.asarray(a, float) for a in (eps_q, q, p, time, dissipation, volume))
+    si = np.asarray(sliding_interior, float) if sliding_interior is not None else np.full(x.shape, np.nan)
+    if np.any(np.isfinite(si)):
+        return first_sliding(x, q, p, si)
+    ok = np.isfinite(D) & np.isfinite(x)
+    idx = np.nonzero(ok)[0]
+    keep, last = [], -np.inf
+    for i in idx:                         # a strain that does not increase (a servo's first ticks) is dropped
+        if x[i] > last:
+            keep.append(i)
+            last = x[i]
+    k = np.array(keep, int)
+    return elastic_limit(x[k], q[k], p[k], dissipation=D[k], volume=V[k], time=t[k], n_boot=n_boot)
+
+
+def summary_entries(yp, why=None):
+    """The ``/summary`` entries (:data:`SUMMARY_KEYS`) of an elastic limit ``yp`` (None: not found, ``why``)."""
+    if yp is None:
+        tag = f"{DEFAULT_METHOD}:{DEFAULT_LEVEL[DEFAULT_METHOD]:g}"
+        return {"elastic_limit_method": tag, "elastic_limit_not_reached_reason": why or "no fine records"}
+    return {"elastic_limit_q_over_p": yp.value, "elastic_limit_q_over_p_stderr": yp.stderr,
+            "elastic_limit_eps_q": yp.strain, "elastic_limit_eps_q_stderr": yp.onset_stderr,
+            "elastic_limit_stress_ratio": yp.extra["stress_ratio"], "elastic_limit_method": yp.criterion,
+            "elastic_limit_p": yp.p, "elastic_limit_q": yp.q}
+
+
+#: what each criterion means, for the printout
+MEANING = {"dissipation": "excess frictional dissipation {level} p V over the confined creep",
+           "offset": "irreversible ε_q {level}", "sliding": "sliding fraction +{level}",
+           "first_sliding": "first sliding of an interior contact"}
+
+
+def text(summary):
+    """The elastic limit of a product's ``/summary`` in words (``""`` if it has no entry)."""
+    method = summary.get("elastic_limit_method")
+    if method is None:
+        return ""
+    kind, _, level = str(method).partition(":")
+    meaning = MEANING.get(kind, kind).format(level=level)
+    if "elastic_limit_q_over_p" not in summary:
+        return f"elastic limit: not found ({method}: {summary.get('elastic_limit_not_reached_reason', '?')})"
+    return (f"elastic limit q/p = {float(summary['elastic_limit_q_over_p']):.4f} ± "
+            f"{float(summary['elastic_limit_q_over_p_stderr']):.4f} (σ'_zz/σ'_lat = "
+            f"{float(summary['elastic_limit_stress_ratio']):.4f}) at ε_q = {float(summary['elastic_limit_eps_q']):.2e} "
+            f"[{method}: {meaning}]")

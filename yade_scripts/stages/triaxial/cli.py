@@ -13,7 +13,7 @@ from postprocess.contract import units
 from yade_scripts.scene import models
 from yade_scripts.scene import params as PRM
 from yade_scripts.stages.skeleton import exit_status
-from yade_scripts.stages.triaxial.config import PREPARATIONS, ROTATIONS
+from yade_scripts.stages.triaxial.config import PREPARATIONS, ROTATIONS, TriaxialConfig
 from yade_scripts.stages.triaxial.stage import run_triaxial
 
 
@@ -47,10 +47,39 @@ def parser():
     ap.add_argument("--confine-ramp-steps", type=int, default=0,
                     help="steps of a geometric ramp of the confining goal from the compressed state's p to P "
                          "(0: a step to P, default)")
+    small_strain_arguments(ap)
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
     ap.add_argument("--progress-seconds", type=float, default=10.0)
     return ap
+
+
+def small_strain_arguments(ap):
+    """The equilibration, the fine records and the slow start (docs/yield.md); their defaults
+    are :class:`TriaxialConfig`'s."""
+    d = TriaxialConfig.__dataclass_fields__
+    for flag, kind, text in (
+            ("--creep-tol", float, "hold the confined state at P until its creep over the elastic range is below this "
+                                   "share of the elastic-limit level (0: no hold)"),
+            ("--creep-max-steps", int, "steps at P after which the hold gives up"),
+            ("--fine-ratio", float, "geometric ratio − 1 of the fine records' ε_q spacing (0: none)"),
+            ("--energy-to", float, "ε_q to which the contact law's dissipation accounting is on"),
+            ("--interior-depth", float, "record the sliding of the contacts this many mean diameters from the walls "
+                                        "(0: not; for small crystals)"),
+            ("--start-factor", float, "slow start: the shear's rate over its target's at the start (1: none)"),
+            ("--start-from", float, "slow start: ε_q to which the start rate holds"),
+            ("--start-to", float, "slow start: ε_q at which the target rate is reached")):
+        name = flag[2:].replace("-", "_")
+        ap.add_argument(flag, type=kind, default=d[name].default, help=f"{text} (default %(default)s)")
+    ap.add_argument("--confine-frictionless", action="store_true",
+                    help="confine with friction 0, switched on for the shear (no tangential force at its start)")
+
+
+def small_strain_knobs(a):
+    """The parsed small-strain arguments as :class:`TriaxialConfig` fields."""
+    names = ("creep_tol", "creep_max_steps", "fine_ratio", "energy_to", "interior_depth", "start_factor",
+             "start_from", "start_to", "confine_frictionless")
+    return {k: getattr(a, k) for k in names}
 
 
 def source(ap, a):
@@ -85,5 +114,6 @@ def main(argv=None):
                      model=a.model, dt_safety=a.dt_safety, damping=a.damping, record_strain=a.record_strain,
                      max_strain=a.max_strain, plateau_margin=a.plateau_margin, control_every=a.control_every,
                      confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps, vtk=vtk,
-                     checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds)
+                     checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds,
+                     **small_strain_knobs(a))
     return exit_status("triaxial", run)

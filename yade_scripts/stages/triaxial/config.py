@@ -89,6 +89,29 @@ class TriaxialConfig:
         within ~50 steps and the packing settles after). > 0: they go geometrically from
         the compressed state's mean pressure (its last record) to P over this many steps,
         a slow isotropic loading whose path the confinement record follows.
+    creep_tol, creep_window, creep_strain, creep_max_steps
+        The confinement's equilibration (:mod:`~yade_scripts.stages.triaxial.creep`): after the
+        wall stresses and the unbalanced force have settled, hold at P until the creep's
+        dissipation over the time the shear takes to ``creep_strain`` is below ``creep_tol`` of
+        the elastic-limit level (read every ``creep_window`` steps; given up after
+        ``creep_max_steps``); ``creep_tol = 0``: no hold.
+    confine_frictionless : bool
+        Confine with the spheres' friction 0, then switch it on for the shear
+        (:func:`yade_scripts.scene.models.set_friction`): the shear starts with no tangential
+        force (the crystal's closed form assumes it; docs/yield.md).
+    fine_ratio, fine_from : float
+        The fine records (:func:`~yade_scripts.stages.triaxial.schedule.next_fine_strain`):
+        geometric in ε_q with this ratio − 1 (0: none) from ``fine_from``.
+    energy_to : float
+        The contact law's dissipation accounting (+9 % per step) is on from the shear's start
+        to this ε_q (the fine records' ``fine_friction_dissipation``, NaN after).
+    interior_depth : float
+        The fine records' ``fine_sliding_interior``: the contacts of spheres this many mean
+        diameters from every wall (a Python pass: for small packings; 0: not recorded).
+    start_factor, start_from, start_to : float
+        The slow start (:func:`~yade_scripts.stages.triaxial.schedule.rate_factor`): the shear
+        at ``start_factor`` × its rate to ε_q = ``start_from``, geometric in ε_q to the rate at
+        ``start_to`` (``start_factor = 1``: none).
     boundary : {"walls", "periodic"}
         The boundary of the compressed scene (:data:`yade_scripts.core.layout.BOUNDARIES`): six
         walls (TriaxialStressController) or the periodic cell
@@ -135,6 +158,18 @@ class TriaxialConfig:
     boundary: str = "walls"
     confine_record_every: int = 50
     confine_ramp_steps: int = 0
+    creep_tol: float = 0.1
+    creep_window: int = 500
+    creep_strain: float = 2e-3
+    creep_max_steps: int = 20000
+    confine_frictionless: bool = False
+    fine_ratio: float = 0.02
+    fine_from: float = 1e-5
+    energy_to: float = 5e-3
+    interior_depth: float = 0.0
+    start_factor: float = 0.1
+    start_from: float = 1e-4
+    start_to: float = 2e-3
 
     def __post_init__(self):
         if self.model is None:  # the compressed product's
@@ -152,6 +187,7 @@ class TriaxialConfig:
                                      f"the periodic cell takes a prepared state (python -m yade_scripts.stages.cell)")
         PRM.validate_choice("ROTATIONS", self.rotations, ROTATIONS)
         self._validate_confinement()
+        self._validate_small_strain()
         self._validate_input()
         return self
 
@@ -168,6 +204,26 @@ class TriaxialConfig:
         if ramp and self.preparation == "none":
             raise PRM.ParameterError(f"CONFINE_RAMP_STEPS={ramp}: a ramp starts from a prepared state's pressure; "
                                      f"a packing tested as it is (PREP=none) has none")
+
+    def _validate_small_strain(self):
+        """The equilibration, the fine records and the slow start (docs/yield.md)."""
+        checks = (("CREEP_TOL", self.creep_tol, 0 <= self.creep_tol, "≥ 0 (0: no hold at P)"),
+                  ("CREEP_WINDOW", self.creep_window, self.creep_window >= self.control_every,
+                   f"≥ control_every = {self.control_every} steps"),
+                  ("CREEP_STRAIN", self.creep_strain, 0 < self.creep_strain <= 0.1, "0 < creep_strain ≤ 0.1"),
+                  ("CREEP_MAX_STEPS", self.creep_max_steps, 0 <= self.creep_max_steps <= self.confine_max_steps,
+                   f"0 to confine_max_steps = {self.confine_max_steps}"),
+                  ("FINE_RATIO", self.fine_ratio, 0 <= self.fine_ratio <= 1, "0 (none) to 1"),
+                  ("FINE_FROM", self.fine_from, 0 < self.fine_from < self.record_strain,
+                   f"0 < fine_from < record_strain = {self.record_strain:g}"),
+                  ("ENERGY_TO", self.energy_to, 0 <= self.energy_to <= 1, "0 to 1"),
+                  ("INTERIOR_DEPTH", self.interior_depth, 0 <= self.interior_depth <= 10, "0 (off) to 10 diameters"),
+                  ("START_FACTOR", self.start_factor, 0 < self.start_factor <= 1, "0 < start_factor ≤ 1 (1: none)"),
+                  ("START_FROM, START_TO", (self.start_from, self.start_to), 0 < self.start_from < self.start_to,
+                   "0 < start_from < start_to"))
+        for name, value, ok, allowed in checks:
+            if not ok:
+                raise PRM.ParameterError(f"{name}={value!r}: allowed {allowed}")
 
     def _validate_input(self):
         """A packing tested as it is: checked before any step, its friction in range; a

@@ -16,10 +16,13 @@ from postprocess.contract import conventions as C
 from postprocess.contract import units
 from postprocess.yieldpoint import peak as PK
 from yade_scripts.core.yadeenv import import_yade
+from yade_scripts.scene import models
 from yade_scripts.stages.skeleton import Instability, Phase
 from yade_scripts.stages.triaxial.checks import check_energy, check_finite
 from yade_scripts.stages.triaxial.config import input_pressure
+from yade_scripts.stages.triaxial.creep import CreepCheck
 from yade_scripts.stages.triaxial.records import pstats_add, pstats_summary
+from yade_scripts.stages.triaxial.schedule import rate_factor
 
 
 class Confine(Phase):
@@ -33,12 +36,20 @@ class Confine(Phase):
         self.st, self.cfg = stage, stage.cfg
         self.err = float("inf")
         self.last_ub = float("nan")
+        self.creep = CreepCheck(stage.O, stage.cfg, stage.meta, self.volume)
+
+    def volume(self):
+        """The box's volume now [m³]."""
+        faces = self.st.walls.faces(self.O)
+        return float(np.prod(faces[:, 1] - faces[:, 0]))
 
     def setup(self):
         m = self.st.meta
         if self.cfg.confine_ramp_steps and "confine_ramp_start" not in m:   # kept over a resume
             m["confine_ramp_start"] = int(self.O.iter)
             m["confine_p_start"] = input_pressure(self.cfg.compressed)
+        if self.cfg.confine_frictionless:    # no tangential force at the shear's start (docs/yield.md)
+            models.set_friction(0.0)
         g = -self.goal()
         self.st.walls.drive(self.O, (True, True, True), (g, g, g))
         self.start = self.O.iter
@@ -85,8 +96,13 @@ class Confine(Phase):
         every body and interaction, so only tested then)."""
         self.last_ub = ub = import_yade().utils.unbalancedForce()
         if ub < self.cfg.ub_tol:
-            self.stop(f"confined: wall stresses within {self.err:.2%} of P, unbalanced force "
-                      f"{ub:.3g} after {n} steps")
+            why = f"confined: wall stresses within {self.err:.2%} of P, unbalanced force {ub:.3g} after {n} steps"
+            if self.creep.active:            # then held at P until the creep is small (creep.py)
+                more = self.creep.verdict()
+                if more is None:
+                    return
+                why += f"; {more}"
+            self.stop(why)
 
     def progress(self):
         # log-distance of the wall stresses from P, from 100 % off to the tolerance
@@ -117,7 +133,12 @@ class Shear(Phase):
         # a loaded checkpoint has no forces until its first step: keep its saved goals
         goals = self.st.walls.goals(self.O)
         lateral = (goals[0], goals[1]) if started else (lat, lat)
-        st.walls.drive(self.O, (True, True, False), (*lateral, -st.meta["rate"]))
+        st.walls.drive(self.O, (True, True, False), (*lateral, -self.rate(st.last_eq)))
+
+    def rate(self, eq):
+        """The axial strain rate at ε_q = ``eq`` [1/s]: the target's, slower at the start (schedule.py)."""
+        cfg = self.cfg
+        return self.st.meta["rate"] * rate_factor(eq, cfg.start_factor, cfg.start_from, cfg.start_to)
 
     def tick(self):
         st, cfg, O = self.st, self.cfg, self.O
@@ -126,15 +147,16 @@ class Shear(Phase):
         check_finite(O, sig)
         p = -sig.trace() / 3.0
         dev = (p - cfg.P) / cfg.P
-        self.hold_pressure(p, sig)
-        pstats_add(st.meta["pstats"], dev)
         eq = float(C.deviatoric_strain(np.log((faces[:, 1] - faces[:, 0]) / st.L0)))
+        self.hold_pressure(p, sig, self.rate(eq))
+        pstats_add(st.meta["pstats"], dev)
         st.last_eq, st.last_p = eq, p
         PK.update(st.meta["peak"], eq, sig.diagonal())   # O(1): the peak between the records
         self.check(dev, eq, p, sig)
         if (O.iter // self.every) % 10 == 0:
             check_energy(O, cfg, st.walls)
         st.vtk_maybe(eq)
+        st.fine.maybe(faces, eq)
         if eq >= st.next_eq:
             why = self.record(eq)
             if why:
@@ -142,14 +164,14 @@ class Shear(Phase):
                 return
         self.runner.maybe(self)
 
-    def hold_pressure(self, p, sig):
+    def hold_pressure(self, p, sig, rate):
         """Set the lateral goals for constant mean pressure: σ_xx + σ_yy + σ_zz = −3P with
         σ_xx = σ_yy (tension-positive), plus a slow integral term that removes the servo's
-        steady lag (+0.18 % of P without)."""
+        steady lag (+0.18 % of P without); the axial goal the strain rate ``rate`` [1/s]."""
         cfg, m = self.cfg, self.st.meta
         m["p_integral"] = m.get("p_integral", 0.0) + cfg.p_gain * 1.5 * (p - cfg.P)
         lat = 0.5 * (-3.0 * cfg.P - sig[2, 2]) + m["p_integral"]
-        self.st.walls.set_goals(self.O, (lat, lat, -m["rate"]))
+        self.st.walls.set_goals(self.O, (lat, lat, -rate))
 
     def record(self, eq):
         """Record, check for the plateau every ``plateau_every`` records and for the strain

@@ -29,6 +29,7 @@ from yade_scripts.stages.skeleton import (RunControl, Stage, at_first_tick, inpu
 from yade_scripts.stages.triaxial import checks, records
 from yade_scripts.stages.triaxial import summary as summaries
 from yade_scripts.stages.triaxial.config import TriaxialConfig
+from yade_scripts.stages.triaxial.fine_records import FineRecords
 from yade_scripts.stages.triaxial.phases import Confine, Shear
 
 VTK_LABEL = "lab_vtk"
@@ -48,6 +49,7 @@ class TriaxialStage(Stage):
         self.n_records, self.next_eq = 0, -1.0
         self.curves = records.new_curves()
         self.yield_point = None
+        self.fine = None
 
     def input_path(self):
         if not os.path.exists(self.src):
@@ -136,12 +138,16 @@ class TriaxialStage(Stage):
         started = self.writer.last_step() is not None and self.n_records == 0 and self.reload_curves()
         ph = Shear(self)
         ph.setup(started)
+        self.fine = FineRecords(self)
         if self.n_records == 0:
+            self.fine.start(self.walls.faces(self.O))
             obs0 = self.record(0.0)
             self.writer.append("position", self.O.iter, self.O.time, obs0["_pos"], group="particles")
             self.writer.flush()
             if self.vtk_pending and self.vtk_pending[0] <= 0.0:
                 self.vtk_maybe(0.0)
+        else:
+            self.fine.resume()
         warm_up_detector()
         self._shear_t0, self._shear_it0 = time.time(), self.O.iter
         self.shear = ph
@@ -154,7 +160,7 @@ class TriaxialStage(Stage):
             ph, O = self.shear, self.O
             self.meta["shear_timing"] = {"steps": int(O.iter - self._shear_it0), "seconds": time.time() - self._shear_t0,
                                          "hook_seconds": ph.hook_seconds, "record_seconds": ph.record_seconds,
-                                         "plateau_seconds": ph.plateau_seconds}
+                                         "plateau_seconds": ph.plateau_seconds, "fine_seconds": self.fine.seconds}
 
     def after_confinement(self):
         """Keep the confined box and time step (the shear's references), record the confined
@@ -164,6 +170,8 @@ class TriaxialStage(Stage):
         m["L0"] = (faces[:, 1] - faces[:, 0]).tolist()
         m["dt_ref"] = float(O.dt)
         m["confine"] = {"steps": int(O.iter - m["iter0"]), "phi": self.spheres.volume / float(np.prod(m["L0"]))}
+        if self.cfg.confine_frictionless:    # the shear's friction on, with no tangential force yet
+            models.set_friction(m["mu"])
         if self.cfg.confine_record_every:   # the state the shear's first record reads
             self.record_confinement()
         if self.cfg.preparation == "none":

@@ -9,8 +9,10 @@ import numpy as np
 
 from postprocess.contract import units
 from postprocess.contract.atomic import atomic_write_json
+from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint import peak as PK
 from postprocess.yieldpoint import plateau
+from yade_scripts.stages.triaxial import creep
 from yade_scripts.stages.triaxial.records import detect, pstats_summary
 
 
@@ -19,6 +21,9 @@ def summary(st, reasons):
     yp, reached, why_not = yield_point(st)
     s = run_entries(st, reasons, reached)
     s.update(PK.summary(st.meta.get("peak", PK.start())))
+    s.update(creep.summary(st.meta))
+    if st.fine is not None:
+        s.update(st.fine.summary())
     if why_not:
         s["yield_not_reached_reason"] = why_not
     if yp is not None:
@@ -93,14 +98,20 @@ def yield_entries(yp):
 
 
 def yield_line(s, P):
-    """The line the stage prints at its end: the yield point at ``P`` [Pa], the peak and how
-    well p was held (``s`` its ``/summary``)."""
+    """The line the stage prints at its end: the elastic limit (the yield point), the q_T plateau
+    at ``P`` [Pa], the peak and how well p was held (``s`` its ``/summary``)."""
+    limit = elastic.text(s)
+    return (limit + "; " if limit else "") + plateau_line(s, P)
+
+
+def plateau_line(s, P):
+    """The q_T plateau at ``P`` [Pa], the peak and how well p was held, in words."""
     peak = PK.text(s)
     if "yield_p" not in s:
         return (f"no yield point ({s.get('yield_not_reached_reason', 'too few records')})"
                 + (f"; {peak}" if peak else ""))
     tag = "" if s["yield_reached"] else " (PLATEAU NOT REACHED: partial estimate)"
-    return (f"yield point at P = {units.kPa(P):g} kPa{tag}: p = {units.kPa(s['yield_p']):.2f} ± "
+    return (f"q_T plateau at P = {units.kPa(P):g} kPa{tag}: p = {units.kPa(s['yield_p']):.2f} ± "
             f"{units.kPa(s['yield_p_stderr']):.2f} kPa, q = {units.kPa(s['yield_q']):.2f} ± "
             f"{units.kPa(s['yield_q_stderr']):.2f} kPa, q/p = {s['yield_q_over_p']:.4f} ± "
             f"{s['yield_q_over_p_stderr']:.4f} (q_T plateau from ε_q = {s['yield_eps_q']:.4f}); "
