@@ -158,7 +158,7 @@ class TriaxialConfig:
     boundary: str = "walls"
     confine_record_every: int = 50
     confine_ramp_steps: int = 0
-    creep_tol: float = 0.1
+    creep_tol: float = 0.01
     creep_window: int = 500
     creep_strain: float = 2e-3
     creep_max_steps: int = 20000
