@@ -108,6 +108,28 @@ OBSERVABLES = {s.name: s for s in (
            "confinement: mean over loaded particle contacts of m = |F_t|/(μ F_n) (postprocess.contract.measures)"),
     Series("confine_mobilisation_above_090", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.9"),
     Series("confine_mobilisation_above_099", (), "1", "confinement: fraction of loaded particle contacts with m ≥ 0.99"),
+    Series("confine_friction_dissipation", (), "J",
+           "confinement: energy dissipated by contact sliding since the equilibration began (the contact "
+           "law's accounting, yade_scripts.scene.fine.friction_dissipation); NaN before it"),
+    # the shear's fine records, geometric in ε_q from fine_from until the regular records take over
+    # (yade_scripts.scene.fine.FineProbe: YADE's C++ sums); products made before them have none
+    Series("fine_strain", (3,), "1", "fine record: ln(L_i/L0_i) of the box, tension-positive (as strain)"),
+    Series("fine_stress", (3, 3), "Pa", "fine record: wall stress (as stress), tension-positive"),
+    Series("fine_stress_normal", (3, 3), "Pa",
+           "fine record: normal-force part of the contact stress (YADE normalShearStressTensors, wall "
+           "contacts' lever arm centre to mid-overlap as stress_normal's), tension-positive"),
+    Series("fine_stress_tangential", (3, 3), "Pa",
+           "fine record: tangential-force part of the contact stress (YADE normalShearStressTensors, "
+           "lever arm r1 + r2; frictionless walls add none), tension-positive"),
+    Series("fine_sliding_fraction", (), "1",
+           "fine record: fraction of particle contacts that slid at the last step (Hertz–Mindlin isSliding; "
+           "NaN for the linear law)"),
+    Series("fine_friction_dissipation", (), "J",
+           "fine record: energy dissipated by contact sliding since the shear started (Mindlin "
+           "frictionDissipation with calcEnergy; linear plasticDissipation); NaN once its accounting is off"),
+    Series("fine_sliding_interior", (), "1",
+           "fine record: fraction of loaded particle contacts with both spheres interior_depth mean diameters "
+           "from every wall at |F_t| ≥ (1 − 1e-6) μ F_n; NaN if not recorded (interior_depth = 0)"),
 )}
 
 PARTICLE_SERIES = {s.name: s for s in (
@@ -339,6 +361,14 @@ LOCI_RUNS = _SWEEP + (
     Column("q_fixed_Pa", "Pa", "f", "paper's q at the fixed strain"),
     Column("fabric_eps0", "1", "f", "fabric anisotropy ε at the start of the triaxial test (first record; "
            "NaN if not recorded)"),
+    # the elastic limit of the product's /summary (postprocess.yieldpoint.elastic; docs/yield.md): NaN for
+    # products made before the fine records
+    Column("elastic_method", "1", "s", "the elastic limit's criterion, e.g. dissipation:0.0001 (empty if none)"),
+    Column("eps_q_elastic", "1", "f", "deviatoric strain at the elastic limit"),
+    Column("p_elastic_Pa", "Pa", "f", "p at the elastic limit"),
+    Column("p_elastic_err_Pa", "Pa", "f", "its error: p × the rms deviation of p from P over the shear's ticks"),
+    Column("q_elastic_Pa", "Pa", "f", "paper's q at the elastic limit"),
+    Column("q_elastic_err_Pa", "Pa", "f", "its error: p × the bootstrap standard error of q/p"),
 )
 
 LOCI_POINTS = _SWEEP + (

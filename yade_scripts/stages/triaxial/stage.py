@@ -30,6 +30,7 @@ from yade_scripts.stages.skeleton import (RunControl, Stage, at_first_tick, inpu
 from yade_scripts.stages.triaxial import checks, records, softening
 from yade_scripts.stages.triaxial import summary as summaries
 from yade_scripts.stages.triaxial.config import TriaxialConfig, input_pressure
+from yade_scripts.stages.triaxial.fine_records import FineRecords
 from yade_scripts.stages.triaxial.phases import Confine, Shear
 
 VTK_LABEL = "lab_vtk"
@@ -50,6 +51,7 @@ class TriaxialStage(Stage):
         self.curves = records.new_curves()
         self.yield_point = None
         self.plateau_onset = None   # where the live detector last found the q_T plateau (None: not found)
+        self.fine = None
 
     def input_path(self):
         if not os.path.exists(self.src):
@@ -150,12 +152,16 @@ class TriaxialStage(Stage):
         started = self.writer.last_step() is not None and self.n_records == 0 and self.reload_curves()
         ph = Shear(self)
         ph.setup(started)
+        self.fine = FineRecords(self)
         if self.n_records == 0:
+            self.fine.start(self.walls.faces(self.O))
             obs0 = self.record(0.0)   # the confined state: its positions and contacts
             states.write_record(self.writer, self.O, "confined", obs0, self.spheres, self.walls, self.meta["mu"],
                                 attrs=self.state_attrs(obs0))
             if self.vtk_pending and self.vtk_pending[0] <= 0.0:
                 self.vtk_maybe(0.0)
+        else:
+            self.fine.resume()
         warm_up_detector()
         self._shear_t0, self._shear_it0 = time.time(), self.O.iter
         self.shear = ph
@@ -168,7 +174,7 @@ class TriaxialStage(Stage):
             ph, O = self.shear, self.O
             self.meta["shear_timing"] = {"steps": int(O.iter - self._shear_it0), "seconds": time.time() - self._shear_t0,
                                          "hook_seconds": ph.hook_seconds, "record_seconds": ph.record_seconds,
-                                         "plateau_seconds": ph.plateau_seconds}
+                                         "plateau_seconds": ph.plateau_seconds, "fine_seconds": self.fine.seconds}
 
     def after_confinement(self):
         """Keep the confined box and time step (the shear's references), record the confined
@@ -178,6 +184,8 @@ class TriaxialStage(Stage):
         m["L0"] = (faces[:, 1] - faces[:, 0]).tolist()
         m["dt_ref"] = float(O.dt)
         m["confine"] = {"steps": int(O.iter - m["iter0"]), "phi": self.spheres.volume / float(np.prod(m["L0"]))}
+        if self.cfg.confine_frictionless:    # the shear's friction on, with no tangential force yet
+            models.set_friction(m["mu"])
         if self.cfg.confine_record_every:   # the state the shear's first record reads
             self.record_confinement()
         if self.cfg.preparation == "none":
