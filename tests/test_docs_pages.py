@@ -62,10 +62,12 @@ def hashes(text):
 
 def slug(heading):
     """GitHub's anchor of a heading's text: links and inline markup reduced to their text,
-    lower case, punctuation dropped (letters, digits, marks, ``_``, ``-`` kept), spaces → ``-``."""
+    lower case, punctuation, symbols and other numbers (², ₁, ½) dropped (letters, digits,
+    marks, ``_``, ``-`` kept), spaces → ``-``."""
     text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", heading)
     text = re.sub(r"<[^>]+>", "", text).lower()
-    kept = "".join(c for c in text if c in " -_" or unicodedata.category(c)[0] in "LNM")
+    kept = "".join(c for c in text if c in " -_" or unicodedata.category(c)[0] in "LM"
+                   or unicodedata.category(c) in ("Nd", "Nl"))
     return kept.replace(" ", "-")
 
 
@@ -113,6 +115,8 @@ def test_slug_is_githubs():
     assert slug("Bringing your own packing (`PREP=none`)") == "bringing-your-own-packing-prepnone"
     assert slug("10. Numerics, accuracy and cost") == "10-numerics-accuracy-and-cost"
     assert slug("Is ε_aniso ten times |ε_iso|?") == "is-ε_aniso-ten-times-ε_iso"
+    assert slug("4. Consolidation at q = 0 (Eqs. 4–10) and the question of p₁") == \
+        "4-consolidation-at-q--0-eqs-410-and-the-question-of-p"
     assert anchors("# A\n## A\n```\n# not a heading\n```\n<a id=\"x\"></a>\n") == {"a", "a-1", "x"}
 
 
