@@ -25,14 +25,14 @@ Q := $(if $(filter-out 0,$(VERBOSE)),,@)
 ##   PACKING  aniso (Powell deposition) | iso (Jodrey-Tory) | path/to/packing.h5   (default aniso)
 ##   SEED     random seed of the packing generator                        (default 1)
 ##   MODEL    contact model: hertz (Hertz-Mindlin) | linear (spring-dashpot)   (default hertz)
-##            (linear ends its compression under a stress servo: docs/dem.md)
+##            (linear ends its compression under a stress servo: docs/compress.md)
 ##   I        target inertial number of the shear stage                   (default 1e-3; give I=1e-5
-##            for a crystal of `make crystal`, which peaks within ε_q ≈ 5e-4: docs/dem.md)
+##            for a crystal of `make crystal`, which peaks within ε_q ≈ 5e-4: docs/own-packing.md)
 ##   MAX_STRAIN, RECORD_STRAIN  deviatoric strain at which the shear stops without a plateau, and
 ##            between two records (default: the stage's, 0.3 and 1e-3; a run that has peaked and
-##            keeps softening without a plateau stops earlier, saying so: docs/dem.md)
+##            keeps softening without a plateau stops earlier, saying so: docs/triaxial.md)
 ##   PREP     settle+compress (settle, compress, then confine and shear) | none (a PACKING=path.h5
-##            confined and sheared as it is, checked first: docs/dem.md)   (default settle+compress)
+##            confined and sheared as it is, checked first: docs/own-packing.md)   (default settle+compress)
 ##   PREPARATION  the prepared state (docs/preparations.md; `make states` measures them all):
 ##            handover (the load hand-over to 200 kPa, compressed.h5; either packing) | dense (the
 ##            hand-over, then frictionless to φ_bulk ≥ 0.636, fabric erased; either packing) | the
@@ -43,10 +43,10 @@ Q := $(if $(filter-out 0,$(VERBOSE)),,@)
 ##   CONSOLIDATION  ramp (the wall goals geometric from the prepared p to P, 10 000 steps per decade)
 ##            | step (the goals set to P at once) (triax_..._step.h5; docs/preparations.md) (default ramp)
 ##   ROTATIONS  free | blocked (every sphere's rotations blocked: a verification aid, not physics;
-##            docs/dem.md)                                              (default free)
+##            docs/own-packing.md)                                      (default free)
 ##   PERIODIC refuse | walls: a PREP=none packing's periodic axes          (default refuse)
 ##   BOUNDARY walls (six rigid walls, the paper's) | periodic (YADE's periodic cell, no walls;
-##            its own run folder <run>-periodic: docs/dem.md)              (default walls)
+##            its own run folder <run>-periodic: docs/periodic.md)         (default walls)
 ##   VTK      strains at which to write VTK snapshots, e.g. VTK="0 0.01 0.05" (default none)
 ##   TABLE    yade-batch table for `make batch`        (default yade_scripts/tables/fig8.table)
 P       ?= 800
@@ -200,7 +200,7 @@ CRYSTAL := $(RUNS)/packings/crystal-$(LATTICE)-c$(CELLS).h5
 crystal: $(CRYSTAL) ## cubic crystal packing product (LATTICE, CELLS) -> runs/packings/crystal-<LATTICE>-c<CELLS>.h5
 
 # LATTICE and CELLS say what to make (and name the file); nothing is read back from a file's name:
-# a crystal is sheared as any packing, PACKING=<its path> PREP=none (give I=1e-5: docs/dem.md)
+# a crystal is sheared as any packing, PACKING=<its path> PREP=none (give I=1e-5: docs/own-packing.md)
 $(CRYSTAL): yade_scripts/packing/crystal.py $(PACK_SRC) | $(SETUP)
 	@mkdir -p $(@D)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.packing.crystal --lattice $(LATTICE) --cells $(CELLS) --out $@
@@ -214,7 +214,7 @@ endif
 # --- end user packings ---
 
 # --- triaxial ---
-# compress: settled packing -> φ ≈ 0.64 (docs/dem.md); triaxial: confine to P, shear at constant p.
+# compress: settled packing -> the prepared state (docs/compress.md); triaxial: confine to P, shear at constant p.
 DEM_CORE    := yade_scripts/stages/skeleton.py yade_scripts/scene/observe.py yade_scripts/scene/params.py postprocess/contract/partition.py
 # the compression and triaxial stages are packages: each of their modules is a prerequisite
 COMPRESS_CODE := $(wildcard yade_scripts/stages/compress/*.py)
@@ -237,7 +237,7 @@ endif
 
 # compressed-<end>.h5: the strain-rate compaction (--preparation compaction) ended with the
 # walls at rest (end = walls) or under a stress servo (end = servo): the study's compaction_end
-# knob (docs/dem.md); compressed.h5 above is the load hand-over, a different preparation
+# knob (docs/compress.md); compressed.h5 above is the load hand-over, a different preparation
 COMPACTION_ENDS := $(MODEL_DIR)/compressed-walls.h5 $(MODEL_DIR)/compressed-servo.h5
 $(COMPACTION_ENDS): $(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_CORE) | $(SETUP)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation compaction --relax $* --out $@

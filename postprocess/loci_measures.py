@@ -33,7 +33,7 @@ from the seed scatter alone, and a per-seed fit weights its points equally, its 
 by the residual scatter (:func:`postprocess.locus_stats.fit_power`, the χ² rule).
 
 ``--min-P-kPa`` drops the points below a pressure: the default preparation ends at 200 kPa
-(docs/dem.md), so a test at 100 kPa starts from an unloaded (overconsolidated, OCR 2) state,
+(docs/compress.md), so a test at 100 kPa starts from an unloaded (overconsolidated, OCR 2) state,
 which can raise its yield ratio and fake a curvature.
 
 The fabric trend (:func:`seed_trend`): the exponent of every seed's own locus regressed on

@@ -41,7 +41,7 @@ KNOBS = {
     "compaction_end": None,     # how the compression ended (walls at rest | stress servo)
 }
 #: extra contexts in which a knob is compared: the linear model does not survive the
-#: fixed-wall end of the compaction (docs/dem.md), so Hertz and linear are also compared
+#: fixed-wall end of the compaction (docs/compress.md), so Hertz and linear are also compared
 #: after a servo-controlled end
 CONTEXTS = {"model": ({"compaction_end": "servo"},)}
 #: the baseline of the study: the defaults of ``make triaxial`` (Makefile N, I; triaxial.py dt, interval)

@@ -61,7 +61,7 @@ def stress_ratio(sigma_t):
 def axial_lateral_ratio(sigma_t):
     """Principal stress ratio σ'_zz/σ'_lat of compression-positive stresses (lateral mean for σ'_lat).
 
-    3 at the peak of a rotation-blocked fcc crystal with μ = 0.2 (docs/dem.md, "A crystal
+    3 at the peak of a rotation-blocked fcc crystal with μ = 0.2 (docs/own-packing.md, "A crystal
     check"); related to the paper's q/p by q/p = 3(R − 1)/(2(R + 2)) when σ_xx = σ_yy.
     """
     d = -_diag(sigma_t)

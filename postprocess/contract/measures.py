@@ -91,7 +91,7 @@ def bulk_window(lo, hi, margin, periodic=(False, False, False)):
     return lo, hi
 
 
-#: margin of the bulk window in mean diameters (docs/dem.md, "Solid fraction: box and bulk")
+#: margin of the bulk window in mean diameters (docs/compress.md, "Solid fraction: box and bulk")
 BULK_MARGIN_D = 2.0
 
 

@@ -2,7 +2,7 @@
 
 Pure numpy: arrays of contact forces and branch vectors in, 3×3 tensors out. YADE's
 ``utils.normalShearStressTensors`` refuses aperiodic (walled) scenes, so the DEM
-scripts extract the contact arrays and call :func:`partition` (see ``docs/dem.md``).
+scripts extract the contact arrays and call :func:`partition` (see ``docs/triaxial.md``).
 
 Conventions (``docs/conventions.md``)
 -------------------------------------

@@ -343,7 +343,7 @@ def make_figure(series, x="solid_fraction"):
     return fig
 
 
-#: the preparations as a caption names them (docs/dem.md)
+#: the preparations as a caption names them (docs/compress.md)
 PREPARATIONS = {"handover": "handover (the default preparation): the settled heap loaded by the walls with "
                             "gravity on, gravity faded, then held isotropically at 200 kPa.",
                 "dense": "dense: the hand-over, then densified with μ = 0 to φ_bulk ≥ 0.636, μ restored."}

@@ -93,7 +93,7 @@ def resumed_text(s):
     if not said:
         return ""
     return (f"\n  resumed: {'; '.join(said)} (another realisation than an uninterrupted run, within the "
-            f"resume tolerances of docs/dem.md, \"Reliability\")")
+            f"resume tolerances of docs/reliability.md, \"Checkpoints and resume\")")
 
 
 def yield_text(path):

@@ -13,7 +13,7 @@ lasts a few 10⁻⁴ of strain. The shear phase sees the wall stress at every co
 The state is a small JSON-able dict (``O.tags`` through ``stage.tag_json``: it survives a
 checkpoint and a resume), updated in O(1) per tick. The peak is the largest tick value,
 dynamic fluctuations included: a run whose stress oscillates (stick-slip of a crystal
-sheared too fast, docs/dem.md) reports the top of the oscillation, so the rate must be
+sheared too fast, docs/own-packing.md) reports the top of the oscillation, so the rate must be
 slow enough for the curve to be smooth on the scale of ten steps.
 """
 from __future__ import annotations
@@ -108,7 +108,7 @@ def text(summary):
 def thornton_fcc_ratio(mu):
     """Peak σ'_zz/σ'_lat of an fcc crystal compressed along a cube axis, rotations blocked.
 
-    ``2 (1 + μ)/(1 − μ)`` (Thornton 1979; derivation in docs/dem.md, "A crystal check"):
+    ``2 (1 + μ)/(1 − μ)`` (Thornton 1979; derivation in docs/own-packing.md, "A crystal check"):
     at the peak the 8 contacts inclined at 45° to z slide, each carrying
     f_z/f_x = (1 + μ)/(1 − μ), and the 4 contacts in the xy plane carry nothing; σ_zz sums
     the z-forces of all 8, σ_xx the x-forces of the 4 in the xz planes.

@@ -1,8 +1,8 @@
 """The load hand-over preparation (yade_scripts/stages/compress/) on a small settled deposit.
 
 One N = 300 Powell deposit is settled under 1000 g and prepared once, killed (SIGTERM) in
-its gravity fade and resumed; the tests read that product. Thresholds (docs/dem.md,
-"Preparation"): on this scene the coordination stays ≥ 2.5 once the walls touch (its minimum,
+its gravity fade and resumed; the tests read that product. Thresholds (docs/compress.md,
+"Fig. 4"): on this scene the coordination stays ≥ 2.5 once the walls touch (its minimum,
 early in the load, was 2.73, 3.14 and 3.22 in three runs; above 4.3 by the end of the load) and
 ≥ 3.3 once p is half the hand-over pressure (3.48 with the default 8000-step load from a deposit
 settled to ub < 0.01; ≥ 3.5 on the 20 000-step load), and ε never falls below its end value by more than

@@ -4,9 +4,9 @@ against Thornton's closed form, and the refusals of a packing that confinement w
 The 172-sphere fcc block of ``make crystal`` (cube axes along x, y, z; z the loading axis) with
 its spheres' rotations blocked has, at the peak, its 8 contacts inclined at 45° to z sliding and
 its 4 horizontal contacts open, so σ'_zz/σ'_lat = 2 (1 + μ)/(1 − μ) (Thornton 1979; derived in
-docs/dem.md, "A crystal check"): 3.00 at μ = 0.2 and 4.67 at μ = 0.4 — two values, so the test
+docs/own-packing.md, "A crystal check"): 3.00 at μ = 0.2 and 4.67 at μ = 0.4 — two values, so the test
 checks the formula, not one number. The tolerance is 1 %: at I = 1e-5 the tick-level peak was
-3.0023 and 4.669 (docs/dem.md gives the measured rate dependence); faster shears oscillate
+3.0023 and 4.669 (docs/own-packing.md gives the measured rate dependence); faster shears oscillate
 (stick-slip) and overshoot.
 """
 import os

@@ -122,7 +122,7 @@ def test_interrupted_compression_resumes_to_the_uninterrupted_state(lab, compres
     the uninterrupted state: φ_box within 0.003, coordination within 0.15, ε within 0.015,
     p within 2 % (the servo holds it). (The strain-rate compaction's end is a threshold on a
     chaotic trajectory — jammed or creep limit — and a resumed run may take the other one:
-    measured φ 0.5550 against 0.5534, p 5.3 against 0.8 kPa; docs/dem.md.)"""
+    measured φ 0.5550 against 0.5534, p 5.3 against 0.8 kPa; docs/reliability.md.)"""
     from postprocess.contract.h5md import Product
     base = [sys.executable, "-m", "yade_scripts.stages.compress", "--settled", str(lab / "dense.yade.gz")]
     ref, out = str(tmp_path / "ref.h5"), str(tmp_path / "cut.h5")
@@ -149,7 +149,7 @@ def test_interrupted_compression_resumes_to_the_uninterrupted_state(lab, compres
 
 
 #: how far the printed measures of a test on a resumed preparation may be from those on the
-#: uninterrupted one, at N = 2000 (docs/dem.md, "Reliability"): the compression's (as above),
+#: uninterrupted one, at N = 2000 (docs/reliability.md, "Checkpoints and resume"): the compression's (as above),
 #: and the triaxial test's q/p at the peak, at ε_q = 0.03 (the fixed-strain measure) and at the
 #: yield point (q_T plateau; its combined standard errors)
 RESUME_TOL_N2000 = {"peak_q_over_p": 0.03, "fixed_q_over_p": 0.03, "yield_se": 3.0}

@@ -16,7 +16,7 @@ from yade_scripts.packing import crystal
 
 #: the crystal's shear: confined without friction (no tangential force at the shear's start), the
 #: interior contacts' sliding recorded at every tick up to its first sliding, no slow start (I = 1e-5
-#: is quasi-static for it: docs/dem.md), past the peak (ε_q ≈ 5.6e-4)
+#: is quasi-static for it: docs/own-packing.md), past the peak (ε_q ≈ 5.6e-4)
 CRYSTAL = dict(P=100e3, inertial_number=1e-5, max_strain=1e-3, record_strain=5e-5, quiet=True, preparation="none",
                rotations="blocked", mu=0.2, confine_frictionless=True, interior_depth=1.75, fine_ratio=0.005,
                start_factor=1.0)

@@ -51,7 +51,7 @@ def test_shear_is_compression_along_z(triax):
 def test_wall_stress_equals_contact_stress(triax):
     (sw, sc, ub), s, prm = _series(triax, "stress", "stress_contact", "unbalanced_force")
     P = prm["P"]
-    # confined equilibrium (first record): the identity holds to 1 % of P (docs/dem.md)
+    # confined equilibrium (first record): the identity holds to 1 % of P (docs/triaxial.md)
     assert ub[0] < 0.02
     np.testing.assert_allclose(np.diagonal(sc[0]), np.diagonal(sw[0]), atol=0.01 * P)
     # during the quasi-static shear (I = 1e-3): within 3 % of P, q within 3 % of P

@@ -51,7 +51,7 @@ PREPARATIONS = preparations.NAMES
 #: the isotropic loading from the prepared state to P (``CONSOLIDATION=``, table column
 #: ``consolidation``); the first is the default: a geometric ramp, or a step of the wall goals
 CONSOLIDATIONS = ("ramp", "step")
-#: the spheres' rotations (``ROTATIONS=``); blocked is a verification aid (docs/dem.md), in its own folder
+#: the spheres' rotations (``ROTATIONS=``); blocked is a verification aid (docs/own-packing.md), in its own folder
 ROTATIONS = ("free", "blocked")
 #: named packings and their generator modules
 NAMED_PACKINGS = ("aniso", "iso")

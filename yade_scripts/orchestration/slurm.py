@@ -151,7 +151,7 @@ def _header(name, array, limit, settings, out_dir, chdir):
 def _body(table, what, settings, chdir):
     threads = settings["CPUS"]
     return ["set -euo pipefail",
-            f"# OpenMP threads = CPUS ({threads}); only 1 is bit-reproducible (docs/dem.md, \"Reliability\")",
+            f"# OpenMP threads = CPUS ({threads}); only 1 is bit-reproducible (docs/reliability.md, \"Threads\")",
             f"export OMP_NUM_THREADS={threads} OMP_WAIT_POLICY=PASSIVE MPLBACKEND=Agg",
             f"export PYTHONPATH={shlex.quote(chdir)}${{PYTHONPATH:+:$PYTHONPATH}}",
             "export HDF5_USE_FILE_LOCKING=FALSE   # cluster file systems often have no HDF5 locks",

@@ -56,7 +56,7 @@ PLANS = {
 
 #: settings that change two knobs at once, in every plan: the linear model against Hertz
 #: (the servo-ended Hertz row of "compaction_end") — the linear model does not survive the
-#: fixed-wall end of the compaction (it unjams at fixed volume, docs/dem.md)
+#: fixed-wall end of the compaction (it unjams at fixed volume, docs/compress.md)
 PAIRS = ({"model": "linear", "compaction_end": "servo"},)
 
 #: relative cost of a setting (time steps × spheres), for ordering: steps ∝ 1/(I · dt_safety)

@@ -17,7 +17,7 @@ sees the lattice as it is. The fcc block of ``cells = 3`` has
 ``(n+1)³ + 3 n² (n+1) = 172`` spheres, box edge ``(3√2 + 1) D = 5.24 D``, φ = 0.625.
 
 Why a crystal: for fcc loaded along a cube axis with the spheres' rotations blocked,
-the peak stress ratio is a closed form of μ alone (Thornton 1979; derived in docs/dem.md,
+the peak stress ratio is a closed form of μ alone (Thornton 1979; derived in docs/own-packing.md,
 "A crystal check"), σ_zz/σ_lat = 2 (1 + μ)/(1 − μ) — a test of the whole confine-and-shear
 path against a number that does not come from this code.
 

@@ -142,7 +142,7 @@ def walled_engines(O, walls, model, dt_safety=0.5, damping=0.2):
 
     :func:`engines` with the walls' TriaxialStressController before the integrator, the
     time step capped by ``dt_safety`` × the Rayleigh step (a state with few contacts cannot
-    take a huge step), and **no gravity** (docs/dem.md: gravity is ≈ 1e-3 of the confining
+    take a huge step), and **no gravity** (docs/scene.md: gravity is ≈ 1e-3 of the confining
     stress at 100 kPa over a 4 mm box, and would make the state non-uniform for nothing).
     Returns the controller.
     """

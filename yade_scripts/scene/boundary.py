@@ -289,7 +289,7 @@ class PeriodicCell:
 
     YADE's ``PeriTriaxController`` is not used: with its defaults it stalled at 36 of
     50 kPa for 400 000 steps (its gain uses one contact's stiffness; its tolerances never
-    fire ``doneHook``) — docs/dem.md.
+    fire ``doneHook``) — docs/periodic.md.
     """
 
     name = "periodic"

@@ -110,7 +110,7 @@ class ContactModel:
         The Ip2 takes the viscous damping ratios ``betan``/``betas``.
     compaction_end : str
         How its isotropic compaction ends unless told (``"walls"`` or ``"servo"``): the
-        frictionless linear assembly below isostaticity unjams at fixed volume (docs/dem.md).
+        frictionless linear assembly below isostaticity unjams at fixed volume (docs/compress.md).
     """
 
     name: str

@@ -10,7 +10,7 @@ Two layers:
   measures), and put a record together from the boundary's measurements
   (:class:`yade_scripts.scene.boundary.Walls`).
 
-Contacts with walls (docs/dem.md, "Recording"):
+Contacts with walls (docs/triaxial.md, "Contact stress, its partition, and wall contacts"):
 
 * excluded from the fabric, the coordination and the sliding fraction (particle
   contacts only);
@@ -108,7 +108,7 @@ def observables(pos, radius, faces, wall_forces, pp, wall, mu, L0=None):
     if L0 is not None:
         out["strain"] = np.log(L / np.asarray(L0, float))
     out["solid_fraction"] = float(4.0 / 3.0 * np.pi * np.sum(radius ** 3) / V)
-    # away from the wall layer: the φ comparable to the paper's 0.64 (docs/dem.md)
+    # away from the wall layer: the φ comparable to the paper's 0.64 (docs/compress.md)
     out["solid_fraction_bulk"] = (out["solid_fraction"] if periodic   # no wall layer in a cell
                                   else measures.bulk_solid_fraction(pos, radius, faces))
     branch = particle_branches(pos, pp)

@@ -25,7 +25,7 @@ from yade_scripts.core import layout, preparations
 from yade_scripts.core.errors import ParameterError  # noqa: F401  (the front doors' error, re-exported)
 from yade_scripts.scene import models
 
-#: contact models (docs/dem.md: "Contact models")
+#: contact models (docs/scene.md: "Contact models")
 MODELS = models.NAMES
 #: how the isotropic compaction ends (yade_scripts/stages/compress/): walls at rest, or a stress servo at p_cap
 COMPACTION_ENDS = ("walls", "servo")
@@ -45,13 +45,13 @@ RANGES = {
     "phi_target": (0.4, 0.74, "1", "below 0.4 is a gas, 0.74 is the densest sphere packing"),
     "mu_compaction": (0.0, 1.0, "1", "friction coefficient during the isotropic compaction"),
     "record_strain": (1.0e-5, 0.05, "1", "deviatoric strain between two records"),
-    "p_handover": (1.0e4, 1.0e7, "Pa", "wall stress at which the gravity fades (docs/dem.md, "
-                   "\"Preparation\"): at 10 kPa the fabric is lost (ε 0.013, measured); above 10 MPa "
+    "p_handover": (1.0e4, 1.0e7, "Pa", "wall stress at which the gravity fades (docs/compress.md, "
+                   "\"Why the route is what it is\"): at 10 kPa the fabric is lost (ε 0.013, measured); above 10 MPa "
                    "glass overlaps are no longer small"),
     "load_steps": (1000, 1_000_000, "1", "steps of the wall ramp to p_handover; fewer than 1000 is an impact"),
     "fade_steps": (0, 1_000_000, "1", "steps over which gravity fades to 0 (0: switched off at once)"),
     "wall_speed": (1.0e-3, 10.0, "m/s", "TriaxialStressController max_vel; its walls move at ≈ 3.75× it, "
-                   "and slow walls that lag their goals erase the fabric (docs/dem.md)"),
+                   "and slow walls that lag their goals erase the fabric (docs/compress.md)"),
     "phi_bulk_target": (0.55, 0.66, "1", "bulk solid fraction of the dense preparation; frictionless "
                         "spheres jam at ≈ 0.64 (random close packing)"),
     "strain_ratio": (-3.0, 20.0, "1", "lateral / vertical strain rate of the strain route's densification "

@@ -4,7 +4,7 @@
         --out runs/iso-N1000-s1-periodic/hertz/compressed.h5
 
 The product is a ``compress`` product (same schema) and ``compressed.yade.gz`` beside it,
-the input of ``python -m yade_scripts.stages.triaxial --boundary periodic``. Protocol (docs/dem.md,
+the input of ``python -m yade_scripts.stages.triaxial --boundary periodic``. Protocol (docs/periodic.md,
 "The periodic cell"):
 
 0. *the sample* — a packing periodic in all three axes (Jodrey–Tory) goes into the cell as

@@ -4,7 +4,7 @@
         --model hertz --out runs/aniso-N2000-s1/hertz/compressed.h5 [--preparation handover|dense|compaction]
     python -m yade_scripts.stages.compress --report runs/aniso-N2000-s1/hertz/compressed.h5
 
-Three preparations (``preparation``; docs/dem.md, "Preparation", has the measurements
+Three preparations (``preparation``; docs/compress.md has the measurements
 behind every choice):
 
 ``handover`` (default) — the load hand-over, friction kept at the material's μ:
@@ -39,13 +39,13 @@ fabric can be varied apart.
    *jammed* (over a window in which the unthrottled walls would compact by 0.5 %, p stayed
    above p_cap/2 and φ grew by less than a tenth of that), or at the *creep limit*
    (``creep_strain`` of nominal volumetric strain since p first reached p_cap/2). In a
-   walled box φ = 0.64 is out of reach even for frictionless spheres (docs/dem.md); the
+   walled box φ = 0.64 is out of reach even for frictionless spheres (docs/compress.md); the
    φ reached is reported.
 2. *relax* — ``relax="walls"`` (Hertz's default): the walls stop and the assembly relaxes
    at fixed volume until the unbalanced force is small. ``relax="servo"`` (the linear
    model's default): the walls are stress-controlled at ``p_cap`` instead (``stressMask=7``),
    so the network stays loaded while it relaxes. A frictionless assembly below isostaticity
-   (k < 6) unjams at fixed volume: the linear model's does (k 4.06 → 0.20, docs/dem.md),
+   (k < 6) unjams at fixed volume: the linear model's does (k 4.06 → 0.20, docs/compress.md),
    Hertz's keeps its contacts but loses most of its pressure; under the servo both keep
    their load.
 3. friction restored to the material's μ, a last record, the checkpoint

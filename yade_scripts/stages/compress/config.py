@@ -47,7 +47,7 @@ class CompressConfig:
         Limit of the compaction once p has first reached p_cap/2, as the volumetric strain
         the unthrottled walls would have imposed meanwhile (a time limit in units of the
         strain rate, the same for both contact models): near jamming frictionless spheres
-        creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴ steps (docs/dem.md);
+        creep for 10⁵ steps and more, φ growing by ~10⁻³ per 10⁴ steps (docs/compress.md);
         0.07 is ~20 000 steps of the Hertz model at 50 kPa.
     relax : {"walls", "servo"} or None
         End of the compaction: walls at rest (fixed volume), or walls stress-controlled at
@@ -98,9 +98,9 @@ class CompressConfig:
     preparation: str = "handover"
     p_handover: float = 200e3
     #: the short hand-over: an 8000-step load keeps ε, φ and Z of the 20 000 + 10 000 route
-    #: within their seed scatter (docs/dem.md, "Speed of the preparation"); a 2000-step fade
+    #: within their seed scatter (docs/speed.md, "Speed of the preparation"); a 2000-step fade
     #: those of the 4000-step one within what a one-step change of the protocol moves them by
-    #: (docs/dem.md, "A shorter fade")
+    #: (docs/speed.md, "A shorter fade")
     load_steps: int = 8000
     fade_steps: int = 2000
     wall_speed: float = 1.0

@@ -18,7 +18,7 @@ class Load(Phase):
     All walls stress-controlled (the floor fixed while gravity acts); the top wall's goal
     rises linearly from 0 to ``p_handover`` over ``load_steps``, the lateral walls' from
     their settled stress, never above ``lateral_ratio`` × the mean vertical wall stress
-    (a lateral stress ahead of the vertical one erases the fabric: docs/dem.md).
+    (a lateral stress ahead of the vertical one erases the fabric: docs/compress.md).
     """
 
     name = "load"

@@ -17,7 +17,7 @@ r sets ε: docs/preparations.md.
 *isotropize* — μ restored, the six walls stress-controlled, the lateral and vertical goals
 going geometrically from the wall stresses to ``p_handover`` over ``iso_steps``; the deviator
 never changes sign on the way (the goal of the trailing axis is capped by the leading axis's
-stress): the fabric is lost on any path where the other stress leads (docs/dem.md).
+stress): the fabric is lost on any path where the other stress leads (docs/compress.md).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
     python -m yade_scripts.stages.triaxial --compressed runs/aniso-N2000-s1/hertz/compressed.h5 \\
         --P-kPa 800 --I 1e-3 --out runs/aniso-N2000-s1/hertz/triax_P800_I1e-3.h5
 
-A packing tested as it is (no settling, no compression; docs/dem.md, "Bringing your own
+A packing tested as it is (no settling, no compression; docs/own-packing.md, "Bringing your own
 packing")::
 
     python -m yade_scripts.stages.triaxial --packing runs/packings/crystal-fcc-c3.h5 --prep none \
@@ -12,7 +12,7 @@ packing")::
 A table line runs through the table runner (``python -m yade_scripts.batch``), which builds
 its prepared state first; the stage refuses to run with ``YADE_BATCH`` set.
 
-Protocol (docs/dem.md, "Triaxial test"):
+Protocol (docs/triaxial.md, "Protocol"):
 
 1. *confine* — the six walls stress-controlled (TriaxialStressController,
    ``stressMask=7``, goals −P, tension-positive) until every wall stress is within

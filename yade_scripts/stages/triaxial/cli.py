@@ -27,7 +27,7 @@ def parser():
     ap.add_argument("--boundary", default="walls",
                     help="walls | periodic: the compressed scene's boundary (default %(default)s)")
     ap.add_argument("--rotations", default=ROTATIONS[0],
-                    help="free | blocked (blocked: a verification aid, docs/dem.md; default %(default)s)")
+                    help="free | blocked (blocked: a verification aid, docs/own-packing.md; default %(default)s)")
     ap.add_argument("--periodic", default="refuse",
                     help="periodic axes of a packing tested as it is: refuse | walls (default %(default)s)")
     ap.add_argument("--mu", type=float, default=None,

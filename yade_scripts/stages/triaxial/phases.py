@@ -203,7 +203,7 @@ class Shear(Phase):
         cfg, O = self.cfg, self.O
         if abs(dev) > cfg.p_tol and eq > cfg.p_tol_after:
             hint = ("; a small stiff packing (a crystal) peaks within ε_q ≈ 5e-4 and oscillates in "
-                    "stick-slip at the random packings' rate: shear it slower, I ≤ 1e-5 (docs/dem.md, "
+                    "stick-slip at the random packings' rate: shear it slower, I ≤ 1e-5 (docs/own-packing.md, "
                     "\"A crystal check\")" if cfg.preparation == "none" else "")
             raise Instability(f"mean pressure drifted at step {O.iter}: p = {units.kPa(p):.2f} kPa, "
                               f"{dev:+.2%} from P = {units.kPa(cfg.P):g} kPa (tolerance ±{cfg.p_tol:.0%}); "

@@ -1,7 +1,7 @@
 """The shear's softening stop, pure numpy: a run that has peaked and keeps softening, with no
 q_T plateau in sight, stops with that verdict instead of running to ``max_strain``.
 
-A small stiff sample (a crystal: docs/dem.md, "A crystal check") peaks at the elastic strain
+A small stiff sample (a crystal: docs/own-packing.md, "A crystal check") peaks at the elastic strain
 of its contacts (ε_q ≈ 2·10⁻³) and then softens geometrically, steadily, for as long as it is
 sheared; the q_T plateau detector may never call that a plateau (at the default record
 strain it does not), and the run went on to ε_q = 0.3 (40 minutes at I = 10⁻⁵). So, at the
