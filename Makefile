@@ -248,17 +248,19 @@ $(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_COR
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation $* --out $@
 
 SHEAR_ARGS := $(if $(MAX_STRAIN),--max-strain $(MAX_STRAIN)) $(if $(RECORD_STRAIN),--record-strain $(RECORD_STRAIN))
+# --no-result: `make triaxial` prints the product's result block below (fig_run --print, whether the
+# stage ran or not), so the stage's own result line would say the same numbers twice
 ifeq ($(PREP),none)
 # the packing as it is: checked (yade_scripts/packing/check.py), confined, sheared; no settle, no compress
 $(TRIAX).h5: $(PACKING_FILE) $(TRIAXIAL_CODE) yade_scripts/packing/check.py $(DEM_CORE) | $(SETUP)
 	@mkdir -p $(@D)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.triaxial --packing $< --prep none --periodic $(PERIODIC) --rotations $(ROTATIONS) \
-	  --model $(MODEL) --P-kPa $(P) --I $(I) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
+	  --model $(MODEL) --P-kPa $(P) --I $(I) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS) --no-result
 else
 $(TRIAX).h5: $(COMPRESSED) $(TRIAXIAL_CODE) $(DEM_CORE) | $(SETUP)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
 	  --consolidation $(CONSOLIDATION) --rotations $(ROTATIONS) --boundary $(BOUNDARY) --out $@ \
-	  $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
+	  $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS) --no-result
 endif
 
 $(TRIAX).json: $(TRIAX).h5
@@ -311,6 +313,10 @@ FIGDIR  := figures
 ##            the paper's committed tables); the paper's: FIG_TABLES=docs/figures, which
 ##            `make paper-tables` refreshes from the runs                (default results/figures)
 FIG_TABLES ?= results/figures
+##   INCLUDE_UNTESTED  1: `make loci` fits the runs made outside the tested ranges too (N, I, P
+##            outside yade_scripts/scene/params.py TESTED; their product says outside_tested_range);
+##            by default they are left out, one line each                  (default empty: left out)
+INCLUDE_UNTESTED ?=
 TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_dem_vs_emt
 FIG_COMMON    := postprocess/figures/style.py postprocess/figures/cli.py postprocess/figures/all.py
 LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
@@ -318,7 +324,7 @@ LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci
 .PHONY: loci paper-tables figures paper batch plateau-bench
 loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES (default results/figures)
 	@mkdir -p $(FIG_TABLES)
-	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI))
+	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI)) $(if $(filter-out 0,$(INCLUDE_UNTESTED)),--include-untested)
 	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
 	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv

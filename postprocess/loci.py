@@ -146,7 +146,7 @@ def mark_duplicates(rows, inputs, log=None):
     """Mark each run that repeats another by content (its sweep point and seed; a copy under
     another file name, or the same seed run twice) ``status = "duplicate"``, with the reason
     and a warning: the point counts it once (:func:`postprocess.runs.duplicate_runs`)."""
-    use = [i for i, r in enumerate(rows) if r["status"] != "error"]
+    use = [i for i, r in enumerate(rows) if r["status"] not in ("error", "untested")]
     keys = [tuple(rows[i][k] for k in POINT_KEYS) + (rows[i]["seed"],) for i in use]
     found = duplicate_runs(keys, [inputs[i] for i in use], [rows[i]["path"] for i in use])
     for k, why in found.items():
@@ -375,8 +375,29 @@ def table_columns(rows, spec):
     return out
 
 
-def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=None):
+#: statuses of runs no yield measure counts (the runs table keeps them, with the reason)
+LEFT_OUT = ("error", "duplicate", "untested")
+
+
+def leave_out_untested(row, summary, log=None):
+    """Mark a run made outside the tested ranges (its ``/summary``
+    :data:`~postprocess.contract.schema.OUTSIDE_TESTED`) ``status = "untested"``, the reasons as
+    its reason, and say so in one line: a run, not yet physics, is no point of a fitted locus."""
+    reasons = schema.untested_reasons(summary)
+    if not reasons or row["status"] == "error":
+        return
+    why = "outside the tested range: " + schema.TESTED_SEPARATOR.join(reasons)
+    row.update(status="untested", reason=why)
+    if log:
+        log(f"loci: {row['path']}: left out of the fits, {schema.untested_tag(summary)} "
+            f"(--include-untested, make loci INCLUDE_UNTESTED=1, puts it back)")
+
+
+def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=None, include_untested=False):
     """Loci tables from triaxial product paths.
+
+    A run made outside the tested ranges is left out of the points and fits (``status =
+    "untested"``, one line each in ``log``) unless ``include_untested``.
 
     Returns
     -------
@@ -400,6 +421,8 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
         inputs[-1] = curves.parameters.get("input_sha256")
         if log and row["status"] != "ok":
             log(f"loci: {path}: {row['status']}: {row['reason']}")
+        if not include_untested:
+            leave_out_untested(row, curves.summary, log)
         rows.append(row)
     mark_duplicates(rows, inputs, log)
     points = aggregate(rows)
@@ -578,13 +601,17 @@ def main(argv=None):
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS, help="plateau detector")
     ap.add_argument("--sliding", type=float, default=DEFAULT_SLIDING,
                     help="fraction of sliding contacts for the alternative yield point (default 0.1)")
+    ap.add_argument("--include-untested", action="store_true",
+                    help="fit the runs made outside the tested ranges too (their /summary outside_tested_range; "
+                         "default: left out, one line each)")
     a = ap.parse_args(argv)
     paths = a.paths or find_triaxial(a.runs, TRIAXIAL_GLOB)
     if not paths:
         print(f"loci: no triaxial products under {a.runs}/{TRIAXIAL_GLOB}; run `make batch` or "
               f"`make triaxial` first", file=sys.stderr)
         return 1
-    tables = build(paths, a.method, a.sliding, log=lambda m: print(m, file=sys.stderr))
+    tables = build(paths, a.method, a.sliding, log=lambda m: print(m, file=sys.stderr),
+                   include_untested=a.include_untested)
     h5 = write_hdf5(tables, a.out + ".h5", meta={"criterion": f"plateau:{a.method}",
                                                   "sources": list(map(str, paths))})
     csvs = write_csv(tables, a.out)

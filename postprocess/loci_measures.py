@@ -71,7 +71,8 @@ def measure_rows(rows, measure, min_P_Pa=0.0):
     """Copies of the LOCI_RUNS ``rows`` with (p, q) and their errors taken from ``measure``.
 
     A run is ``ok`` for the measure if its (p, q) for it are finite and its P ≥ ``min_P_Pa``;
-    the plateau measure keeps the plateau's status (a not-reached plateau is not a point).
+    the plateau measure keeps the plateau's status (a not-reached plateau is not a point), and a
+    run the runs table left out (:data:`postprocess.loci.LEFT_OUT`) is no point of any measure.
     """
     if measure not in MEASURES:
         raise ValueError(f"measure={measure!r}: allowed {', '.join(MEASURES)}")
@@ -80,7 +81,9 @@ def measure_rows(rows, measure, min_P_Pa=0.0):
     for r in rows:
         m = dict(r)
         p, q = float(r[pc]), float(r[qc])
-        ok = (r["status"] == "ok" or measure != "plateau") and np.isfinite(p) and np.isfinite(q) and q > 0
+        # a run left out (a duplicate, one outside the tested ranges) is no point of any measure
+        ok = (r["status"] == "ok" or (measure != "plateau" and r["status"] not in loci.LEFT_OUT)) \
+            and np.isfinite(p) and np.isfinite(q) and q > 0
         ok = ok and float(r["P_Pa"]) >= min_P_Pa
         m["status"] = "ok" if ok else "not_used"
         m["p_Pa"], m["q_Pa"] = p, q

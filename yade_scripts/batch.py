@@ -3,14 +3,16 @@
 Usage::
 
     python -m yade_scripts.batch TABLE [--lines 3,5-7] [--dry-run]     # every line, JOBS=1
-    YADE_BATCH=TABLE:LINE python -m yade_scripts.batch                 # one line (and its state)
+    YADE_BATCH=TABLE:LINE python -m yade_scripts.batch [--redo]        # one line (and its state)
     PYTHONPATH=$PWD yade-batch TABLE yade_scripts/batch.py             # each job: one line, as above
     python -m yade_scripts.batch --yade-batch-logs runs/batch/*.log    # the jobs' exit statuses
 
 ``TABLE`` runs like ``make batch`` with ``JOBS=1``: each prepared state built once, finished
 products skipped, a failed build failing only the lines that need it, and the final table of
 every line's state. With ``YADE_BATCH=table:line`` set (what ``yade-batch`` sets for each job)
-it builds that one line as a SLURM task does: its prepared state first, then the line.
+it builds that one line as a SLURM task does: its prepared state first, then the line. A line
+already finished is not run again (it says so, exit status 0); ``--redo`` runs it again, its
+product, JSON and PNG made anew.
 
 ``--yade-batch-logs LOG...`` reads the job logs of a ``yade-batch`` run instead: yade-batch
 itself always exits 0 (it ends with ``Omega().exitNoBacktrace()``), but each job log ends with
@@ -33,16 +35,20 @@ def main(argv=None):
     ap.add_argument("table", nargs="?", help="yade-batch table (e.g. yade_scripts/tables/fig8.table)")
     ap.add_argument("--lines", help="file lines to run, yade-batch syntax: 3,5-7 (default all)")
     ap.add_argument("--dry-run", action="store_true", help="print the builds without running them")
+    ap.add_argument("--redo", action="store_true",
+                    help="with YADE_BATCH: run the line again even if it is finished (its product, JSON and PNG anew)")
     ap.add_argument("--make", default=os.environ.get("MAKE", "make"), help="make program (default $MAKE or make)")
     ap.add_argument("--yade-batch-logs", nargs="+", metavar="LOG",
                     help="instead of running: the job logs of a yade-batch run; exit 1 if a job failed")
     a = ap.parse_args(argv)
     if a.yade_batch_logs:
         return report_yade_batch_logs(a.yade_batch_logs)
+    if a.redo and (a.table or not os.environ.get("YADE_BATCH")):
+        ap.error("--redo is for one line: YADE_BATCH=TABLE:LINE python -m yade_scripts.batch --redo")
     if a.table:
         return runner.run_table(a.table, "1", a.lines, a.dry_run, a.make)
     if os.environ.get("YADE_BATCH"):
-        return runner.run_one("line", make=a.make)
+        return runner.run_one("line", make=a.make, redo=a.redo)
     ap.error("TABLE is required (or YADE_BATCH=TABLE:LINE for one line)")
 
 

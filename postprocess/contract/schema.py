@@ -234,6 +234,37 @@ STATE_SUMMARY = {
     "triaxial": {"confined": {"phi_box": "phi_confined", "coordination": "confine_coordination"}},
 }
 
+#: the /summary entry of a settle, compress or triaxial product made with a parameter outside its tested
+#: range (yade_scripts.scene.params.TESTED): the reasons, one per parameter, joined by TESTED_SEPARATOR;
+#: "" if every parameter was inside. Such a result is a run, not yet physics: it carries a warning
+#: wherever it is shown, and `make loci` leaves it out of the fits unless asked
+OUTSIDE_TESTED = "outside_tested_range"
+#: what joins the reasons of OUTSIDE_TESTED (a reason itself may hold a semicolon)
+TESTED_SEPARATOR = " | "
+
+
+def untested_reasons(summary: dict) -> list:
+    """The reasons a product's ``/summary`` gives for being outside the tested ranges
+    (:data:`OUTSIDE_TESTED`); empty if it is inside them or was made before the entry existed."""
+    text = summary.get(OUTSIDE_TESTED, "")
+    return [r for r in str(text).split(TESTED_SEPARATOR) if r.strip()] if text else []
+
+
+def untested_warning(summary: dict) -> str:
+    """The one warning line of a result outside the tested ranges (``""`` if it is inside them)."""
+    reasons = untested_reasons(summary)
+    if not reasons:
+        return ""
+    return ("WARNING: outside the tested range, a run and not yet physics: " + TESTED_SEPARATOR.join(reasons))
+
+
+def untested_tag(summary: dict) -> str:
+    """A short clause for a stage's one-line result outside the tested ranges, naming the values
+    (``"outside the tested range: N=300"``; ``""`` if inside): the reasons are in the product and
+    in the warning line of ``make triaxial``."""
+    names = [r.split(" is outside", 1)[0] for r in untested_reasons(summary)]
+    return f"outside the tested range: {', '.join(names)}" if names else ""
+
 
 def state_path(state: str) -> str:
     """HDF5 path of the contact group of ``state`` (a name of some kind's :data:`STATES`)."""
@@ -332,7 +363,8 @@ LOCI_RUNS = _SWEEP + (
     Column("seed", "1", "i", "packing seed"),
     Column("path", "1", "s", "triaxial product the row comes from"),
     Column("status", "1", "s", "ok | not_reached (partial estimate) | error | duplicate (repeats another run's "
-                               "content: counted once)"),
+                               "content: counted once) | untested (made outside the tested ranges, "
+                               "outside_tested_range: in no fit unless make loci INCLUDE_UNTESTED=1)"),
     Column("criterion", "1", "s", "yield criterion, e.g. plateau:mser"),
     Column("reason", "1", "s", "why not ok (empty if ok)"),
     Column("eps_q_yield", "1", "f", "deviatoric strain at the q_T plateau onset"),

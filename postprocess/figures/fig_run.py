@@ -8,18 +8,20 @@ product's ``/summary`` (the q_T plateau onset found by :mod:`postprocess.yieldpo
 marked. ``--print`` prints the yield point, the elastic limit (q/p with its standard error, the ε_q
 where it lies and the method: :mod:`postprocess.yieldpoint.elastic`), the q_T plateau and the
 peak of the control ticks (:mod:`postprocess.yieldpoint.peak`) beside it, and the p-holding
-accuracy of the run, from the summary.
+accuracy of the run, from the summary; a run outside the tested ranges gets one warning line
+under its path (:func:`postprocess.contract.schema.untested_warning`) and its reasons in the title.
 """
 from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 import numpy as np
 
 from postprocess.yieldpoint import elastic as EL
 from postprocess.yieldpoint import peak as PK
-from postprocess.contract import units
+from postprocess.contract import schema, units
 from postprocess.contract.h5md import Product
 from postprocess.runs import load_triaxial
 
@@ -63,9 +65,10 @@ def make_figure(path):
     law = CONTACT_LAWS.get(str(prm.get("model")), prm.get("model", "?"))
     title = (f"{style.packing_style(prm.get('packing', '?'))['label']}, N = {prm.get('N', '?')}, {law}, "
              f"P = {units.kPa(float(prm['P'])):g} kPa, I = {float(prm['inertial_number']):g}")
-    outside = s.get("outside_tested_range")
+    outside = schema.untested_reasons(s)
     if outside:
-        title += "\noutside the tested range" + (f": {outside}" if isinstance(outside, str) else "")
+        # one reason a line, wrapped to the axes' width: a reason is a sentence
+        title += "\n" + "\n".join(textwrap.fill(f"outside the tested range: {r}", 120) for r in outside)
     ax.set_title(title, fontsize=7)
     style.place_legend(ax, ncol=2, fontsize=6.5, handlelength=1.8, columnspacing=1.0)
     style.add_note(fig, note)
@@ -101,7 +104,11 @@ def yield_text(path):
     plateau and the peak beside it, the fixed-strain measure, how well p was held."""
     with Product(path) as pr:
         s, prm = pr.summary, pr.parameters
-    lines = [str(path), "  " + (elastic_text(s) or "elastic limit: none recorded (a product made before the fine records)")]
+    lines = [str(path)]
+    warning = schema.untested_warning(s)
+    if warning:
+        lines.append(f"  {warning}")
+    lines.append("  " + (elastic_text(s) or "elastic limit: none recorded (a product made before the fine records)"))
     if "yield_p" in s:
         tag = "" if s.get("yield_reached") else " [PLATEAU NOT REACHED: partial estimate]"
         lines.append(f"  q_T plateau (the paper's): q/p = {s['yield_q_over_p']:.4f} ± {s['yield_q_over_p_stderr']:.4f}, "

@@ -41,10 +41,16 @@ if source is not None:
     w.set_box()
     if target == "triaxial":
         w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
-                  yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001)
+                  yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001,
+                  outside_tested_range=os.environ.get("FAKE_UNTESTED", "") if kv["P"] == os.environ.get(
+                      "FAKE_UNTESTED_P") else "")
     else:   # the checkpoint the next stage reads: other bytes at every build
         open(path[:-3] + ".yade.gz", "w").write(repr(time.time()))
     w.finish()
+    if target == "triaxial":   # make triaxial's JSON and PNG, drawn as make does: when missing or older
+        for drawn in (path[:-3] + ".json", path[:-3] + ".png"):
+            if not os.path.exists(drawn) or os.path.getmtime(drawn) < os.path.getmtime(path):
+                open(drawn, "w").write(repr(time.time()))
 else:
     open(path + ".part", "w").write(repr(time.time()))
     os.replace(path + ".part", path)

@@ -157,6 +157,47 @@ def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
     assert len(_calls(in_tmp)) == len(calls)                                # nothing rebuilt
 
 
+def test_a_finished_line_is_not_run_again_unless_redo(fake_make, in_tmp, capsys, monkeypatch):
+    """``YADE_BATCH=table:line python -m yade_scripts.batch`` on a finished line says so and exits 0
+    without building; ``--redo`` builds it again, its PNG redrawn (none of the old run left)."""
+    from yade_scripts import batch as B
+    os.environ["FAKE_SECONDS"] = "0.1"
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")
+    assert B.main(["--make", fake_make]) == 0                     # first: the state, then the line
+    node = C.load(TINY, "4").lines[4].node
+    png, js = node.stem + ".png", node.stem + ".json"
+    before = {p: open(p, "rb").read() for p in (png, js)}
+    n = len(_calls(in_tmp))
+    capsys.readouterr()
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")                 # the runner pops it for its stages
+    assert B.main(["--make", fake_make]) == 0
+    out = capsys.readouterr().out
+    assert len(_calls(in_tmp)) == n, out                          # nothing built
+    assert "line 4: finished (q/p = 0.0400 ± 0.0010)" in out and "--redo to run it again" in out
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")
+    assert B.main(["--make", fake_make, "--redo"]) == 0
+    calls = _calls(in_tmp)
+    assert [c["target"] for c in calls[n:]] == [node.product]     # the line again, not its state
+    assert open(png, "rb").read() != before[png] and open(js, "rb").read() != before[js]
+    assert os.path.getmtime(png) >= os.path.getmtime(node.product)
+    with pytest.raises(SystemExit):                                # --redo is for one line
+        B.main([TINY, "--redo", "--make", fake_make])
+
+
+def test_status_marks_a_line_outside_the_tested_range(fake_make, in_tmp):
+    """A finished line whose product says outside_tested_range shows "done (outside tested range) q/p = ..."."""
+    os.environ["FAKE_UNTESTED_P"] = "400"
+    os.environ["FAKE_UNTESTED"] = "N=200 is outside the tested 2000-8000: the anisotropic preparation ..."
+    camp = C.load(TINY)
+    sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
+    assert [sts[k][0] for k in (3, 4, 5)] == ["done", "done", "done"]
+    assert sts[4][1] == "(outside tested range) q/p = 0.0400 ± 0.0010" and sts[3][1] == "q/p = 0.0800 ± 0.0010"
+    text = C.format_states(camp, sts)
+    assert "line   4  done (outside tested range) q/p = 0.0400 ± 0.0010" in text
+    assert "line   3  done                 q/p = 0.0800" in text
+    assert "3 done (1 outside the tested range)" in text
+
+
 def _packing(path):
     from postprocess.contract.writer import RunWriter
     w = RunWriter(str(path), kind="packing", parameters={"N": 4, "seed": 1})

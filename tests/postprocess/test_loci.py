@@ -224,3 +224,39 @@ def test_a_copy_under_another_name_is_one_run_not_two_seeds(tmp_path):
     dup = list(runs["status"]).index("duplicate")
     assert "same parameters, seed and input" in runs["reason"][dup] and "counted once" in runs["reason"][dup]
     assert any("WARNING" in m and "counted once" in m for m in said)
+
+
+# -- runs made outside the tested ranges ---------------------------------------------------------
+UNTESTED = ("N=300 is outside the tested 2000-8000: the anisotropic preparation keeps its fabric from N = 2000 "
+            "(ε = 0.036 ± 0.003; at N = 300 it compresses to ε = −0.037, the opposite sign)")
+
+
+def test_a_run_outside_the_tested_range_is_left_out_of_the_fits_and_said_once(tmp_path, capsys):
+    """A run whose product says outside_tested_range is a run, not yet physics: it is no point of the
+    locus (one line says so) unless --include-untested puts it back."""
+    root = tmp_path / "runs"
+    _sweep(root)
+    odd = write_triaxial(triax_path(root, "iso", 400e3, seed=3), P=400e3, packing="iso", seed=3,
+                         qT_inf=0.4 * 400e3, n=400)["path"]       # a q far off the locus
+    _set_summary(odd, outside_tested_range=UNTESTED)
+    said = []
+    t = loci.build(loci.find_triaxial(str(root)), log=said.append)
+    runs, pts = t["runs"], t["points"]
+    i = list(runs["path"]).index(odd)
+    assert runs["status"][i] == "untested" and runs["reason"][i] == f"outside the tested range: {UNTESTED}"
+    assert list(pts["n_seeds"]) == [2, 2, 2] and "3" not in ";".join(pts["seeds"])
+    assert t["fits"]["M"][0] == pytest.approx(M_TRUE, rel=0.03)
+    left = [m for m in said if odd in m]
+    assert len(left) == 1 and "left out of the fits" in left[0] and "N=300" in left[0]
+    assert "--include-untested" in left[0]
+    # put back: the 400 kPa point has three seeds
+    back = loci.build(loci.find_triaxial(str(root)), include_untested=True)
+    assert "untested" not in list(back["runs"]["status"]) and sorted(back["points"]["n_seeds"]) == [2, 2, 3]
+    # the command line: one line on stderr, the flag puts it back
+    out = str(tmp_path / "res" / "loci")
+    assert loci.main(["--runs", str(root), "--out", out]) == 0
+    err = capsys.readouterr().err
+    assert err.count("left out of the fits") == 1
+    assert loci.main(["--runs", str(root), "--out", out, "--include-untested"]) == 0
+    assert "left out" not in capsys.readouterr().err
+    assert "untested" not in list(loci.read_csv(out)["runs"]["status"])

@@ -117,3 +117,18 @@ def test_seed_trend_needs_three_seed_loci():
         r["fabric_eps0"] = 0.01 * r["seed"]
     for t in LM.seed_trend(rows):
         assert t["n_seed_loci"] == 2 and np.isnan(t["slope"]) and t["verdict"].startswith("not fitted: 2 seed loci")
+
+
+@pytest.mark.parametrize("status", ["untested", "duplicate"])
+def test_a_run_the_runs_table_left_out_is_no_point_of_any_measure(status):
+    """The peak, fixed and elastic measures took every run back whatever its status: a run left out
+    (made outside the tested ranges, or a copy of another) moved their loci."""
+    rows = runs(seeds=3)
+    odd = dict(rows[3], seed=4, status=status, reason="left out")
+    odd.update(q_peak_Pa=10 * odd["q_peak_Pa"], q_fixed_Pa=10 * odd["q_fixed_Pa"])
+    want = by_measure(LM.summarise(rows))
+    got = by_measure(LM.summarise(rows + [odd]))
+    for m in ("plateau", "peak", "fixed"):
+        assert got[m]["seeds_max"] == 3, m
+        assert got[m]["b"] == want[m]["b"] and got[m]["M"] == want[m]["M"], m
+    assert all(r["status"] == "not_used" for r in LM.measure_rows([odd], "peak"))

@@ -37,6 +37,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+from postprocess.contract import schema
 from yade_scripts.core import layout, preparations
 from yade_scripts.scene import params as PRM
 from yade_scripts.orchestration import table as T
@@ -361,14 +362,23 @@ def failure(node):
         return None
 
 
-def yield_point(path):
-    """``(reached, q/p, its standard error)`` from a finished triaxial product's summary."""
-    from postprocess.contract.h5md import Product
-    with Product(path) as pr:
-        s = pr.summary
+def yield_point(s):
+    """``(reached, q/p, its standard error)`` from a finished triaxial product's summary ``s``."""
     if "yield_q_over_p" not in s:
         return None, float("nan"), float("nan")
     return bool(s.get("yield_reached")), float(s["yield_q_over_p"]), float(s["yield_q_over_p_stderr"])
+
+
+def product_summary(path):
+    """The ``/summary`` of the finished product at ``path``."""
+    from postprocess.contract.h5md import Product
+    with Product(path) as pr:
+        return pr.summary
+
+
+#: what ``make status`` adds to the state of a finished line made outside the tested ranges
+#: (its product's ``outside_tested_range``, yade_scripts.scene.params.TESTED)
+UNTESTED_NOTE = "(outside tested range)"
 
 
 def live_progress(part):
@@ -420,12 +430,14 @@ def line_state(line):
     st, detail = node_state(node)
     if st == "done":
         try:
-            reached, r, se = yield_point(node.product)
+            s = product_summary(node.product)
+            reached, r, se = yield_point(s)
+            note = f"{UNTESTED_NOTE} " if schema.untested_reasons(s) else ""
         except Exception as e:  # noqa: BLE001
             return "failed", f"unreadable product {node.product}: {e}"
         if reached is None:
-            return "plateau not reached", "no yield point recorded"
-        return ("done" if reached else "plateau not reached"), f"q/p = {r:.4f} ± {se:.4f}"
+            return "plateau not reached", f"{note}no yield point recorded"
+        return ("done" if reached else "plateau not reached"), f"{note}q/p = {r:.4f} ± {se:.4f}"
     if st == "running":
         prog = live_progress(node.product + ".part") if os.path.exists(node.product + ".part") else None
         where = f" ε_q = {prog[0]:.4f}, q/p = {prog[1]:.4f}" if prog else " (confining)"
@@ -466,14 +478,18 @@ def states(camp):
 def format_states(camp, sts):
     """The table printed by ``make status`` and at the end of a runner."""
     rows = [f"campaign {camp.table}: {len(camp.lines)} line(s)"]
+    counts, untested = {}, 0
     for ln, (st, text) in sts.items():
         line = camp.lines[ln]
-        rows.append(f"  line {ln:>3}  {st:<20} {text}")
+        if text.startswith(UNTESTED_NOTE):   # "done (outside tested range) q/p = ...": the note beside the state
+            rows.append(f"  line {ln:>3}  {st} {text}")
+            untested += 1
+        else:
+            rows.append(f"  line {ln:>3}  {st:<20} {text}")
         rows.append(f"            {line.node.product}")
-    counts = {}
-    for st, _ in sts.values():
         counts[st] = counts.get(st, 0) + 1
-    rows.append("  " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    rows.append("  " + ", ".join(f"{v} {k}" for k, v in counts.items())
+                + (f" ({untested} outside the tested range)" if untested else ""))
     return "\n".join(rows)
 
 

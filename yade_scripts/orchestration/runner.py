@@ -230,8 +230,8 @@ def _reason(log_path, returncode):
     return (lines[-1][:300] if lines else "") or f"exit {returncode}"
 
 
-def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
-    """Build one node if its product is missing: under its lock, ``make`` logged beside it.
+def build(node, make="make", wait=True, log=print, procs=None, stopping=None, redo=False):
+    """Build one node if its product is missing (or ``redo``): under its lock, ``make`` logged beside it.
 
     Parameters
     ----------
@@ -246,13 +246,16 @@ def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
         The running ``make`` process is added while it runs (so a runner can stop it).
     stopping : threading.Event, optional
         Set by a runner that stops its builds: a build ending then is ``"stopped"``, not failed.
+    redo : bool
+        Build it again even if it is finished: its product and what is drawn from it are removed
+        first (:func:`_drop_outputs`), under the lock.
 
     Returns
     -------
     str
         ``"skipped"`` (it existed, of the current input), ``"done"``, ``"busy"``, ``"stopped"`` or ``"failed"``.
     """
-    if node.done():
+    if node.done() and not redo:
         return "skipped"
     missing = [d.product for d in node.deps if not d.done()]
     if missing:
@@ -262,10 +265,12 @@ def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
     os.makedirs(os.path.dirname(node.product) or ".", exist_ok=True)
     try:
         with ProductLock(node.product, wait=wait):
-            if node.done():  # built by whoever held the lock before us, from the current input
+            if node.done() and not redo:  # built by whoever held the lock before us, from the current input
                 return "skipped"
             if stopping is not None and stopping.is_set():
                 return "stopped"
+            if redo:
+                _drop_outputs(node, log)
             _drop_stale(node, log)
             if os.path.exists(node.failed_record):
                 os.remove(node.failed_record)
@@ -286,6 +291,23 @@ def build(node, make="make", wait=True, log=print, procs=None, stopping=None):
     except LockBusy as e:
         log(f"campaign: {node.product}: {e}")
         return "busy"
+
+
+def outputs(node):
+    """What a build of ``node`` writes: its product and, for a table line, the JSON and the PNG
+    ``make triaxial`` makes beside it (the Makefile's ``$(TRIAX).json``, ``$(TRIAX).png``)."""
+    return [node.product] + ([node.stem + ".json", node.stem + ".png"] if node.kind == "triaxial" else [])
+
+
+def _drop_outputs(node, log):
+    """Remove every output of ``node`` before it is built again, so that none is left from the
+    old run: make redraws the PNG only when it is missing or older than the product, and a
+    rebuild that fails would otherwise leave the old PNG beside no product."""
+    gone = [p for p in outputs(node) if os.path.exists(p)]
+    for p in gone:
+        os.remove(p)
+    if gone:
+        log(f"campaign: {node.kind} {node.product}: built again (--redo); removed {', '.join(gone)}")
 
 
 def _drop_stale(node, log):
@@ -325,17 +347,21 @@ def _run_make(node, cmd, procs, stopping):
 STOPPED = C.STOPPED
 
 
-def _task_build(node, make, wait, log, task):
+def _task_build(node, make, wait, log, task, redo=False):
     """:func:`build` inside a cluster task; a build stopped by SIGTERM leaves a record saying so."""
-    r = build(node, make, wait=wait, log=log, **(task or {}))
+    r = build(node, make, wait=wait, log=log, redo=redo, **(task or {}))
     if r == "stopped":
         C.record_failure(node, STOPPED, None, stopped=True)
         return "failed"
     return r
 
 
-def run_line(camp, ln, make="make", log=print, task=None):
+def run_line(camp, ln, make="make", log=print, task=None, redo=False):
     """One table line as a cluster task: its prepared state, then the line.
+
+    A line whose product is finished (and its input's) is not run again: it says so and the
+    status is 0; ``redo`` runs it again (its product, JSON and PNG rebuilt; the prepared
+    state is kept).
 
     A missing prepared-state product is built here (waiting for another builder's lock)
     unless its last build failed: then the line fails at once with that reason instead of
@@ -344,6 +370,10 @@ def run_line(camp, ln, make="make", log=print, task=None):
     ``task`` (``procs``, ``stopping``: see :func:`build`) lets SIGTERM stop the build.
     """
     line = camp.lines[ln]
+    if line.node.done() and not redo:
+        _, text = C.line_state(line)
+        log(f"campaign: line {ln}: finished ({text}): {line.node.product}; --redo to run it again")
+        return 0
     for n in camp.chain(line.state):
         if n.done():
             continue
@@ -355,7 +385,7 @@ def run_line(camp, ln, make="make", log=print, task=None):
         if _task_build(n, make, True, log, task) == "failed":
             log(f"campaign: line {ln}: {n.kind} failed: {C.failure(n)['reason']} (log {n.log})")
             return 1
-    r = _task_build(line.node, make, False, log, task)
+    r = _task_build(line.node, make, False, log, task, redo=redo)
     log(f"campaign: line {ln}: {r}: {line.node.product}" + (f" ({C.failure(line.node)['reason']})"
                                                             if r == "failed" else ""))
     return 1 if r == "failed" else 0
@@ -502,9 +532,9 @@ def run_table(table, jobs="1", lines=None, dry_run=False, make="make"):
     return 0 if all(st in ("done", "plateau not reached") for st, _ in sts.values()) else 1
 
 
-def run_one(what, table=None, line=None, make="make"):
+def run_one(what, table=None, line=None, make="make", redo=False):
     """A line (``what = "line"``) or its prepared state (``"prepare"``) as a task; ``table`` and
-    ``line`` default to ``YADE_BATCH=table:line``."""
+    ``line`` default to ``YADE_BATCH=table:line``. ``redo``: a finished line runs again (:func:`run_line`)."""
     try:
         if table is None:
             table, line = C.line_from_env()
@@ -517,8 +547,9 @@ def run_one(what, table=None, line=None, make="make"):
     except C.CampaignError as e:
         print(f"runner: {e}", file=sys.stderr)
         return 2
-    fn = prepare if what == "prepare" else run_line
-    return fn(camp, line, make, log=lambda m: print(m, flush=True), task=_stoppable())
+    if what == "prepare":
+        return prepare(camp, line, make, log=lambda m: print(m, flush=True), task=_stoppable())
+    return run_line(camp, line, make, log=lambda m: print(m, flush=True), task=_stoppable(), redo=redo)
 
 
 def main(argv=None):
@@ -537,12 +568,13 @@ def main(argv=None):
     ap.add_argument("--lines", help="LINES: file lines, yade-batch syntax 3,5-7 (default all)")
     ap.add_argument("--dry-run", action="store_true", help="print the builds without running them")
     ap.add_argument("--make", default=os.environ.get("MAKE", "make"), help="make program")
+    ap.add_argument("--redo", action="store_true", help="line: run a finished line again (its product, JSON, PNG)")
     a = ap.parse_args(argv)
     if a.what == "table":
         if not a.table:
             ap.error("TABLE is required")
         return run_table(a.table, a.jobs, a.lines, a.dry_run, a.make)
-    return run_one(a.what, a.table, a.line, a.make)
+    return run_one(a.what, a.table, a.line, a.make, redo=a.redo)
 
 
 if __name__ == "__main__":

@@ -117,6 +117,12 @@ def untested(**values):
     return out
 
 
+def outside_tested_range(**values):
+    """The ``/summary`` entry :data:`postprocess.contract.schema.OUTSIDE_TESTED` of a product made with
+    ``values`` (SI, as :func:`untested`): its reasons joined, ``""`` if every value is inside its tested range."""
+    return schema.TESTED_SEPARATOR.join(untested(**values))
+
+
 #: smallest box edge in mean particle diameters (wall layering dominates below it)
 MIN_BOX_DIAMETERS = 4.0
 #: solid fraction below which the spheres are too few for their box

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from postprocess.contract import units
+from postprocess.contract import schema, units
 from yade_scripts.core.yadeenv import yade_version
 from yade_scripts.packing import check as packing_check
 from yade_scripts.scene import assemble as scene
@@ -394,6 +394,7 @@ class CellStage(Stage):
                    fabric_eps_final=obs["fabric_eps"], unbalanced_force_final=obs["unbalanced_force"],
                    steps=int(O.iter - self.meta["iter0"]), phi_target_reached=False)
         out.update({f"{n}_stop": reasons.get(n, "") for n in self.phases})
+        out[schema.OUTSIDE_TESTED] = PRM.outside_tested_range(N=self.writer.parameters.get("N"))
         return out
 
     def finish(self, summary):
@@ -404,7 +405,7 @@ class CellStage(Stage):
     def report(self, s):
         return (f"{self.out} [periodic cell]: N = {self.spheres.ids.size}, φ = {s['phi_reached']:.4f}, "
                 f"p = {units.kPa(s['p_final']):.2f} kPa, Z = {s['coordination_final']:.2f}, "
-                f"ε = {s['fabric_eps_final']:.3f}")
+                f"ε = {s['fabric_eps_final']:.3f}" + (f"; {schema.untested_tag(s)}" if schema.untested_tag(s) else ""))
 
 
 def run_cell(packing, out, validate=True, quiet=False, checkpoint_seconds=180.0, progress_seconds=10.0, **kw):

@@ -66,12 +66,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
+from postprocess.contract import schema
 from yade_scripts.core import layout
 from yade_scripts.packing import check as packing_check
 from yade_scripts.scene import models
 from yade_scripts.scene.boundary import Walls
-from yade_scripts.scene.params import ParameterError, validate_parameter
+from yade_scripts.scene.params import ParameterError, outside_tested_range, validate_parameter
 from yade_scripts.stages import states
 from yade_scripts.stages.skeleton import Instability, Phase, RunControl, Stage, exit_status
 
@@ -396,7 +396,9 @@ class SettleStage(Stage):
                     max_overlap_m=overlap, max_overlap_D=overlap / m["D"],
                     self_weight_stress_Pa=m["mass"] * self.cfg.g / floor,
                     n_wall_contacts=int(len(a["wall_sphere"])),
-                    rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()))
+                    rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()),
+                    # the preparation keeps its fabric only from some N on (params.TESTED)
+                    **{schema.OUTSIDE_TESTED: outside_tested_range(N=self.writer.parameters.get("N"))})
 
     def finish(self, summary):
         from yade_scripts.stages.skeleton import save_atomic
@@ -415,7 +417,7 @@ class SettleStage(Stage):
         return (f"{s['stop']} at step {s['steps']} ({s['wall_seconds_last_run']:.1f} s): "
                 f"ub={s['unbalanced_force']:.3g} k={s['coordination']:.3f} eps={s['eps']:.4f} "
                 f"phi={s['phi_box']:.4f} max disp={s['max_displacement_m'] / self.meta['D']:.3f} D -> "
-                f"{self.out}, {checkpoint_path(self.out)}")
+                f"{self.out}, {checkpoint_path(self.out)}" + (f"; {schema.untested_tag(s)}" if schema.untested_tag(s) else ""))
 
 
 def run_settle(packing, out, model=models.DEFAULT, ub_tol=UB_TOL, ke_tol=KE_TOL, max_steps=MAX_STEPS,

@@ -78,11 +78,16 @@ class RunControl:
         Wall time between two progress lines on stderr [s].
     quiet : bool
         No progress lines or messages.
+    report : bool
+        Print the stage's result (:meth:`Stage.report`) at its end. ``make triaxial`` turns it
+        off: it prints the product's result block itself (``postprocess/figures/fig_run.py --print``),
+        also when the product was already there, and the same numbers twice are noise.
     """
 
     checkpoint_seconds: float = 180.0
     progress_seconds: float = 10.0
     quiet: bool = False
+    report: bool = True
 
 
 def hook():
@@ -383,7 +388,8 @@ class Stage:
         self.finish(summary)
         if signals.pending():
             self.log(f"{signals.pending()} arrived while the product was being finished; it is whole: {self.out}")
-        self.log(self.report(summary))
+        if self.control.report:
+            self.log(self.report(summary))
         return summary
 
     def _stop_if_signalled(self, runner, name):

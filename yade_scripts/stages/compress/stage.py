@@ -18,7 +18,7 @@ import numpy as np
 
 from postprocess.contract import conventions as C
 from postprocess.contract import measures
-from postprocess.contract import units
+from postprocess.contract import schema, units
 from yade_scripts.core.yadeenv import import_yade, yade_version
 from yade_scripts.scene import assemble as scene
 from yade_scripts.scene import models, observe
@@ -279,6 +279,8 @@ class CompressStage(Stage):
             out["phi_target_reached"] = bool(obs["solid_fraction"] >= cfg.phi_target)
         # a phase that ended at its step limit left the assembly out of equilibrium: said, kept
         out["relaxed"] = not [n for n in self.phases if "step limit" in reasons.get(n, "")]
+        # the preparation keeps its fabric only from some N on (params.TESTED)
+        out[schema.OUTSIDE_TESTED] = PRM.outside_tested_range(N=self.writer.parameters.get("N"))
         return out
 
     def finish(self, summary):
@@ -294,7 +296,8 @@ class CompressStage(Stage):
                                         f"force {s['unbalanced_force_final']:.3g} (tolerance {self.cfg.ub_tol:g})")
         return (f"{self.out} [{s['preparation']}]: φ_box = {s['phi_reached']:.4f}{target}, φ_bulk = "
                 f"{s['phi_bulk_final']:.4f}, p = {units.kPa(s['p_final']):.2f} kPa, "
-                f"Z = {s['coordination_final']:.2f}, ε = {s['fabric_eps_final']:.3f}{warn}")
+                f"Z = {s['coordination_final']:.2f}, ε = {s['fabric_eps_final']:.3f}{warn}"
+                + (f"; {schema.untested_tag(s)}" if schema.untested_tag(s) else ""))
 
 
 def settled_gravity(O):

@@ -60,6 +60,8 @@ def parser():
     ap.add_argument("--vtk", default="", help='deviatoric strains of VTK snapshots, e.g. "0 0.01 0.05"')
     ap.add_argument("--checkpoint-minutes", type=float, default=3.0)
     ap.add_argument("--progress-seconds", type=float, default=10.0)
+    ap.add_argument("--no-result", action="store_true",
+                    help="print no result at the end (make triaxial prints the product's: postprocess/figures/fig_run.py --print)")
     return ap
 
 
@@ -126,5 +128,5 @@ def main(argv=None):
                      confine_record_every=a.confine_record_every, confine_ramp_steps=a.confine_ramp_steps,
                      consolidation=a.consolidation, ramp_steps_per_decade=a.ramp_steps_per_decade, vtk=vtk,
                      checkpoint_seconds=60 * a.checkpoint_minutes, progress_seconds=a.progress_seconds,
-                     **small_strain_knobs(a))
+                     report=not a.no_result, **small_strain_knobs(a))
     return exit_status("triaxial", run)

@@ -331,17 +331,19 @@ def detect_boundary(name, O, src):
 
 
 def run_triaxial(compressed, out, P, validate=True, quiet=False, checkpoint_seconds=180.0, progress_seconds=10.0,
-                 extra_parameters=None, **kw):
+                 extra_parameters=None, report=True, **kw):
     """Confine to ``P`` [Pa] and shear at constant mean pressure; return the product path.
 
     ``kw`` are the fields of :class:`TriaxialConfig` (SI); ``extra_parameters`` (dict) become
-    its ``labels``. ``validate=False`` skips the range checks (test scenes only).
+    its ``labels``. ``validate=False`` skips the range checks (test scenes only). ``report=False``:
+    no result at the end and no warning at the start (``make triaxial`` prints the product's
+    result block, its one warning of a run outside the tested ranges included).
     """
     cfg = TriaxialConfig(compressed, out, P, labels=tuple((extra_parameters or {}).items()), **kw)
     if validate:
         cfg.validate()
         warning = PRM.quasi_static_warning(cfg.inertial_number)
-        if warning and not quiet:
+        if warning and report and not quiet:
             print(f"[triaxial] {warning}", file=sys.stderr, flush=True)
-    TriaxialStage(cfg, RunControl(checkpoint_seconds, progress_seconds, quiet)).run()
+    TriaxialStage(cfg, RunControl(checkpoint_seconds, progress_seconds, quiet, report)).run()
     return out

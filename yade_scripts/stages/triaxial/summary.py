@@ -7,11 +7,13 @@ import math
 
 import numpy as np
 
-from postprocess.contract import units
+from postprocess.contract import schema, units
 from postprocess.contract.atomic import atomic_write_json
 from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint import peak as PK
 from postprocess.yieldpoint import plateau
+from yade_scripts.scene import params as PRM
+from yade_scripts.stages.provenance import input_parameters
 from yade_scripts.stages.triaxial import creep
 from yade_scripts.stages.triaxial.records import detect, pstats_summary
 
@@ -28,7 +30,20 @@ def summary(st, reasons):
         s["yield_not_reached_reason"] = why_not
     if yp is not None:
         s.update(yield_entries(yp))
+    s[schema.OUTSIDE_TESTED] = outside_tested_range(st.cfg, st.spheres.ids.size)
     return s
+
+
+def outside_tested_range(cfg, n):
+    """The ``/summary`` entry :data:`~postprocess.contract.schema.OUTSIDE_TESTED` of a run of ``cfg`` on
+    ``n`` spheres: why its P, I or N lie outside the tested ranges (``""`` if they do not).
+
+    N is the packing's (the make variable; a periodic cell shears a slab of fewer spheres) and
+    only counts for a prepared state: its tested range is where the preparation keeps its
+    fabric, which says nothing of a packing tested as it is (``PREP=none``).
+    """
+    N = None if cfg.preparation == "none" else input_parameters(cfg.compressed).get("N", n)
+    return PRM.outside_tested_range(P=cfg.P, inertial_number=cfg.inertial_number, N=N)
 
 
 def yield_point(st):
@@ -98,10 +113,12 @@ def yield_entries(yp):
 
 
 def yield_line(s, P):
-    """The line the stage prints at its end: the elastic limit (the yield point), the q_T plateau
-    at ``P`` [Pa], the peak and how well p was held (``s`` its ``/summary``)."""
+    """What the stage prints at its end: the elastic limit (the yield point), the q_T plateau
+    at ``P`` [Pa], the peak and how well p was held (``s`` its ``/summary``), and on a second
+    line the warning of a run outside the tested ranges (:func:`postprocess.contract.schema.untested_warning`)."""
     limit = elastic.text(s)
-    return (limit + "; " if limit else "") + plateau_line(s, P)
+    warning = schema.untested_warning(s)
+    return (limit + "; " if limit else "") + plateau_line(s, P) + (f"\n{warning}" if warning else "")
 
 
 def plateau_line(s, P):
