@@ -205,8 +205,14 @@ $(CRYSTAL): yade_scripts/packing/crystal.py $(PACK_SRC) | $(SETUP)
 	@mkdir -p $(@D)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.packing.crystal --lattice $(LATTICE) --cells $(CELLS) --out $@
 
-check-packing: | $(SETUP) ## check PACKING=path.h5 for a test as it is (box, φ, overlaps, walls)
-	@$(PY) -m yade_scripts.packing.check "$(PACKING)" --periodic $(PERIODIC)
+# PACKING=aniso or iso (the default aniso): the lab's own packing of N, SEED, at the layout's path
+CHECK_PACKING_FILE = $(if $(filter aniso iso,$(PACKING)),$(PACKING_FILE),$(PACKING))
+CHECK_PACKING_MISSING = make check-packing: PACKING=$(PACKING) is the lab's own packing of N=$(N), SEED=$(SEED) \
+  ($(or $(PACKING_FILE),no path: check N and SEED)), not made yet: make it first ($(if $(PACKING_FILE),make \
+  $(PACKING_FILE),make packings N=... SEED=...)), or give PACKING=path/to/packing.h5
+check-packing: | $(SETUP) ## check PACKING=path.h5 (or the lab's own aniso|iso packing of N, SEED) for a test as it is (box, φ, overlaps, walls)
+	@$(if $(filter aniso iso,$(PACKING)),test -f "$(PACKING_FILE)" || { echo "$(CHECK_PACKING_MISSING)" >&2; exit 2; };) \
+	  $(PY) -m yade_scripts.packing.check "$(CHECK_PACKING_FILE)" --periodic $(PERIODIC)
 
 ifeq ($(PREP)/$(BOUNDARY),none/periodic)
 $(error PREP=none with BOUNDARY=periodic: a packing tested as it is is confined between walls at its box's faces; allowed: BOUNDARY=walls with PREP=none)

@@ -61,14 +61,45 @@ def test_bad_lines_name_file_and_line(tmp_path, text, match):
         X.read_xyzr(str(p))
 
 
-def test_refused_packing_exits_2_but_is_written(tmp_path, capsys):
+def test_a_refused_packing_writes_nothing_and_names_every_failed_check(tmp_path, capsys):
+    """The product was written before the check (a refused packing left beside the good ones), and
+    the refusal named the first failed check only; now every failed check, each sphere by its
+    index and its line, and no file, no .part."""
     c, r, lo, hi = crystal.generate("fcc", 3)
-    c = c.copy()
+    c, r = c.copy(), r.copy()
     c[1] = c[0] + [r[0] * 1.5, 0, 0]                        # at 0.75 D from sphere 0: overlaps
-    txt = write_txt(tmp_path / "bad.txt", c, r)
+    c[7, 2] = hi[2] + 0.2 * r[7]                            # sphere 7 through the top wall, its centre outside
+    txt = write_txt(tmp_path / "bad.txt", c, r, header="# x y z r\n\n")   # sphere i on line i + 3
     out = tmp_path / "bad.h5"
-    assert X.main([txt, "--out", str(out)]) == 2
-    assert out.exists() and "overlap by" in capsys.readouterr().err
+    assert X.main([txt, "--out", str(out), "--box", " ".join(map(str, np.column_stack([lo, hi]).ravel()))]) == 2
+    err = capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.glob("bad.h5*")), list(tmp_path.iterdir())
+    assert "nothing written" in err and "2 failed checks (every one, by kind)" in err, err
+    assert "sphere 0 (line 3) and sphere 1 (line 4) overlap by 0.25 D" in err
+    assert "1 sphere centres outside the box" in err and "sphere 7 (line 10) at" in err
+    # a slab 3 D thin with an overlapping pair: the box check and the overlap check, in one refusal
+    import itertools
+    d = 2 * r[0]
+    slab = np.array(list(itertools.product(range(10), range(10), range(3))), float) * d + d / 2
+    slab[1] = slab[0] + [0, 0, 0.5 * d]
+    with pytest.raises(PC.PackingError) as e:
+        X.convert(write_txt(tmp_path / "slab.txt", slab, np.full(len(slab), r[0])), str(out))
+    msg = str(e.value)
+    assert "2 failed checks" in msg and "the z edge of the box is 3.00 mean diameters" in msg, msg
+    assert "sphere 0 (line 2) and sphere 1 (line 3) overlap by 0.5 D" in msg
+    assert not out.exists()
+
+
+def test_every_bad_line_is_named(tmp_path, capsys):
+    p = tmp_path / "a.txt"
+    p.write_text("0 0 0 1\n0 0 x 1\n1 2 3\n0 0 0 -1\n")
+    with pytest.raises(ValueError) as e:
+        X.read_xyzr(str(p))
+    msg = str(e.value)
+    assert msg.startswith("3 bad line(s), every one")
+    assert "a.txt:2:" in msg and "a.txt:3: 3 numbers" in msg and "a.txt:4:" in msg
+    assert X.main([str(p), "--out", str(tmp_path / "a.h5")]) == 2
+    assert "a.txt:4:" in capsys.readouterr().err and not (tmp_path / "a.h5").exists()
 
 
 def test_bad_unit_and_box_are_refused(tmp_path):

@@ -220,6 +220,51 @@ def test_make_check_packing_refuses_with_the_number(tmp_path):
     assert r.returncode == 0 and "accepted" in r.stdout, r.stderr
 
 
+def test_every_failed_check_is_reported_at_once(tmp_path):
+    """The check stopped at the first failed check after the spheres' faults: a thin, dilute, periodic
+    box with an overlap said "periodic along x, y" only; now each failure, by kind, with its value."""
+    c, r, lo, hi = sc_block(10, 10, 2, spacing=1.5)       # 2 × 1.5 D thin, φ = 0.17
+    c[1] = c[0] + [0, 0, 0.5 * D]                          # spheres 0 and 1 overlap by 0.5 D
+    msg = refused(write(tmp_path / "all.h5", c, r, lo, hi, periodic=(True, True, False)), "4 failed checks")
+    for part in ("spheres 0 and 1 overlap by 0.5 D", "periodic along x, y", "z edge of the box is",
+                 "solid fraction 0.1"):
+        assert part in msg, (part, msg)
+    assert "hint" not in msg                               # not one of the lab's own packings
+
+
+def test_the_labs_own_packing_refused_as_periodic_says_what_it_is_for(tmp_path):
+    """``make check-packing`` on the lab's aniso packing was refused "periodic along x, y" with no
+    word of what to do: it is a Powell deposit made for the walled route, which settles it first,
+    or for BOUNDARY=periodic."""
+    from postprocess.contract.writer import RunWriter
+    c, r, lo, hi = fcc()
+    p = str(tmp_path / "aniso-N172-s1.h5")
+    w = RunWriter(p, kind="packing", parameters=dict(algorithm="powell-sequential-deposition", N=len(r)),
+                  n_particles=len(r))
+    w.write_particles(np.arange(len(r)), r)
+    w.set_box(periodic=(True, True, False))
+    w.append("position", 0, 0.0, c, group="particles")
+    w.append("edges", 0, 0.0, np.column_stack([lo, hi]), group="box")
+    w.finish()
+    msg = refused(p, "periodic along x, y", "hint: this is the lab's own PACKING=aniso, a Powell deposit")
+    assert "the walled route settles it first" in msg and "BOUNDARY=periodic" in msg and "PERIODIC=walls" in msg
+    assert PC.check(p, periodic="walls")["N"] == 172
+
+
+def test_make_check_packing_without_packing_checks_the_labs_own(tmp_path):
+    """Without PACKING it said "no such product: aniso"; it checks the lab's own packing of N, SEED
+    (the layout's path) or says how to make it."""
+    runs = tmp_path / "runs"
+    r = _make("check-packing", f"RUNS={runs}", "N=300")
+    want = f"{runs}/packings/aniso-N300-s1.h5"
+    assert r.returncode == 2 and f"PACKING=aniso is the lab's own packing of N=300, SEED=1 ({want})" in r.stderr, r.stderr
+    assert f"make it first (make {want})" in r.stderr and "no such product: aniso" not in r.stderr
+    (runs / "packings").mkdir(parents=True)
+    write(runs / "packings" / "aniso-N300-s1.h5", *fcc())
+    r = _make("check-packing", f"RUNS={runs}", "N=300")
+    assert r.returncode == 0 and f"{want}: N = 172" in r.stdout and "accepted" in r.stdout, r.stderr
+
+
 def _faulty(tmp_path):
     """The fcc block with a NaN radius (sphere 5), a negative one (sphere 7) and two spheres
     overlapping by 0.8 D (100 pushed onto its neighbour)."""
@@ -244,7 +289,7 @@ def test_every_route_refuses_a_faulty_packing_before_any_yade_work(tmp_path):
         r = _make(*route, f"PACKING={p}", f"RUNS={runs}")
         msg = r.stderr
         assert r.returncode != 0 and "Traceback" not in msg, (route, msg[-2000:])
-        assert f"PACKING={p}" in msg and "faults of its spheres (every one, by kind)" in msg, (route, msg[-2000:])
+        assert f"PACKING={p}" in msg and "failed checks (every one, by kind)" in msg, (route, msg[-2000:])
         assert "2 radii not finite or ≤ 0" in msg and "sphere 5 (nan m)" in msg and "sphere 7 (-0.0001 m)" in msg
         assert f"spheres {min(100, j)} and {max(100, j)} overlap by 0.8 D" in msg, msg
         left = [f for _, _, fs in os.walk(runs) for f in fs if f.endswith((".part", ".yade.gz"))]

@@ -26,6 +26,11 @@ and the limit, if
    into a wall cuts every contact across it (the paper's protocol for its own packings,
    but not "as it is") — refused unless the caller allows it (``PERIODIC=walls``).
 
+Every failed check is reported at once (:func:`faults`), each naming the sphere(s) or the box and
+the value; a refusal of one of the lab's own periodic packings for its periodic axes also says
+what it is made for (:func:`periodic_hint`). :func:`faults` takes arrays, so that a converter
+(``import_xyzr``) refuses a packing before it writes anything.
+
 The box the checks use is the one the scene gets (:func:`yade_scripts.scene.boundary.wall_faces`):
 the product's edges along non-periodic axes, the outermost spheres along periodic ones.
 
@@ -123,13 +128,20 @@ def _listed(n_what, items):
     return f"{n_what}: {shown}{more}"
 
 
-def sphere_faults(centres, radius, edges, periodic):
+def sphere_faults(centres, radius, edges, periodic, names=None):
     """Every fault of the spheres themselves, all at once, each naming the sphere and the value.
 
     The one packing check of every route (settle, ``PREP=none``, the periodic cell), before
     any YADE work: radii finite and > 0, centres finite and inside the box, no sphere through a
     non-periodic face (a wall) and no two spheres overlapping by more than :data:`OVERLAP_MAX`
     mean diameters (of the spheres with a valid radius and centre).
+
+    Parameters
+    ----------
+    centres, radius, edges, periodic
+        As :func:`read` returns them [m].
+    names : sequence of str, optional
+        What to call each sphere (e.g. ``"sphere 4 (spheres.txt:6)"``); default ``"sphere <index>"``.
 
     Returns
     -------
@@ -139,15 +151,21 @@ def sphere_faults(centres, radius, edges, periodic):
     """
     c, r = np.asarray(centres, float), np.asarray(radius, float)
     e, per = np.asarray(edges, float), np.asarray(periodic, bool)
+
+    def name(i):
+        return f"sphere {i}" if names is None else names[i]
+
+    def pair(i, j):
+        return f"spheres {i} and {j}" if names is None else f"{names[i]} and {names[j]}"
     out = []
     bad_r = ~np.isfinite(r) | ~(r > 0)
     if bad_r.any():
         out.append(_listed(f"{int(bad_r.sum())} radii not finite or ≤ 0 (every radius must be > 0)",
-                           [f"sphere {i} ({r[i]:.4g} m)" for i in np.flatnonzero(bad_r)]))
+                           [f"{name(i)} ({r[i]:.4g} m)" for i in np.flatnonzero(bad_r)]))
     bad_c = ~np.all(np.isfinite(c), axis=1)
     if bad_c.any():
         out.append(_listed(f"{int(bad_c.sum())} centres not finite",
-                           [f"sphere {i} at {c[i].tolist()} m" for i in np.flatnonzero(bad_c)]))
+                           [f"{name(i)} at {c[i].tolist()} m" for i in np.flatnonzero(bad_c)]))
     ok = ~bad_r & ~bad_c
     if not ok.any():
         return out
@@ -156,7 +174,7 @@ def sphere_faults(centres, radius, edges, periodic):
     outside = ok & np.any((c < lo) | (c > hi), axis=1)
     if outside.any():
         out.append(_listed(f"{int(outside.sum())} sphere centres outside the box {e.tolist()} m (allowed: every "
-                           f"centre within the box)", [f"sphere {i} at {c[i].tolist()} m" for i in np.flatnonzero(outside)]))
+                           f"centre within the box)", [f"{name(i)} at {c[i].tolist()} m" for i in np.flatnonzero(outside)]))
     cross = []
     for ax in np.flatnonzero(~per):
         depth = np.maximum(lo[ax] - (c[:, ax] - r), c[:, ax] + r - hi[ax])
@@ -164,12 +182,12 @@ def sphere_faults(centres, radius, edges, periodic):
     if cross:
         out.append(_listed(f"{len(cross)} spheres cross a wall by more than {OVERLAP_MAX:g} D; allowed ≤ "
                            f"{OVERLAP_MAX:g} D (the box edges are the walls' faces)",
-                           [f"sphere {i} crosses the {a} wall by {x / d:.3g} D" for x, i, a in sorted(cross, reverse=True)]))
+                           [f"{name(i)} crosses the {a} wall by {x / d:.3g} D" for x, i, a in sorted(cross, reverse=True)]))
     pairs = overlaps(c, r, ok, OVERLAP_MAX * d)
     if pairs:
         out.append(_listed(f"{len(pairs)} pairs of spheres overlap by more than {OVERLAP_MAX:g} D; allowed ≤ "
                            f"{OVERLAP_MAX:g} D (larger overlaps explode at the first step)",
-                           [f"spheres {i} and {j} overlap by {x / d:.3g} D" for x, i, j in pairs]))
+                           [f"{pair(i, j)} overlap by {x / d:.3g} D" for x, i, j in pairs]))
     return out
 
 
@@ -189,10 +207,32 @@ def overlaps(centres, radius, ok, tol):
     return sorted(((float(ov[k]), int(idx[i[k]]), int(idx[j[k]])) for k in keep), reverse=True)
 
 
+#: the line that heads a refusal's list of failed checks
+FAILED_CHECKS = "failed checks (every one, by kind)"
+
+
 def _refuse_faults(path, faults):
-    """Refuse ``path`` with every fault of its spheres (:func:`sphere_faults`), if any."""
+    """Refuse ``path`` with every failed check (:func:`sphere_faults`, :func:`faults`), if any."""
     if faults:
-        _fail(path, "faults of its spheres (every one, by kind):\n  " + "\n  ".join(faults))
+        _fail(path, refusal(faults))
+
+
+def refusal(faults):
+    """The text of a refusal for the failed checks ``faults`` (one line each under :data:`FAILED_CHECKS`)."""
+    head = f"{len(faults)} {FAILED_CHECKS}" if len(faults) > 1 else "1 failed check"
+    return f"{head}:\n  " + "\n  ".join(faults)
+
+
+def read_checked(path):
+    """:func:`read`, and arrays of the shapes a packing has and a box of finite edges (nothing else
+    can be checked without them)."""
+    pk = read(path)
+    c, r, e = pk["centres"], pk["radius"], pk["edges"]
+    if c.ndim != 2 or c.shape[1] != 3 or r.shape != (len(c),) or e.shape != (3, 2):
+        _fail(path, f"positions {c.shape}, radius {r.shape}, edges {e.shape}: expected (N, 3), (N,), (3, 2)")
+    if not np.all(np.isfinite(e)) or np.any(e[:, 1] <= e[:, 0]):
+        _fail(path, f"box edges {e.tolist()} m: every axis needs finite lo < hi")
+    return pk
 
 
 def check_spheres(path):
@@ -205,14 +245,58 @@ def check_spheres(path):
     PackingError
         Naming PACKING and every fault at once, before any YADE work.
     """
-    pk = read(path)
-    c, r, e = pk["centres"], pk["radius"], pk["edges"]
-    if c.ndim != 2 or c.shape[1] != 3 or r.shape != (len(c),) or e.shape != (3, 2):
-        _fail(path, f"positions {c.shape}, radius {r.shape}, edges {e.shape}: expected (N, 3), (N,), (3, 2)")
-    if not np.all(np.isfinite(e)) or np.any(e[:, 1] <= e[:, 0]):
-        _fail(path, f"box edges {e.tolist()} m: every axis needs finite lo < hi")
-    _refuse_faults(path, sphere_faults(c, r, e, pk["periodic"]))
+    pk = read_checked(path)
+    _refuse_faults(path, sphere_faults(pk["centres"], pk["radius"], pk["edges"], pk["periodic"]))
     return pk
+
+
+def faults(centres, radius, edges, periodic, allow_periodic=False, names=None):
+    """Every failed check of a packing to be confined and sheared as it is (module docstring),
+    all at once: its spheres' faults (:func:`sphere_faults`), then a periodic axis (unless
+    ``allow_periodic``: ``PERIODIC=walls``), a box edge under
+    :data:`~yade_scripts.scene.params.MIN_BOX_DIAMETERS` mean diameters, a solid fraction under
+    :data:`~yade_scripts.scene.params.MIN_SOLID_FRACTION`. The box and φ are those of the spheres
+    with a valid radius and centre, in the walls the scene would get.
+
+    Parameters
+    ----------
+    centres, radius, edges, periodic
+        As :func:`read` returns them [m].
+    allow_periodic : bool
+        Accept walls at periodic faces.
+    names : sequence of str, optional
+        What to call each sphere (:func:`sphere_faults`).
+
+    Returns
+    -------
+    list of str
+        One line per failed check, naming the number and the limit (empty: accepted).
+    """
+    c, r = np.asarray(centres, float), np.asarray(radius, float)
+    e, per = np.asarray(edges, float), np.asarray(periodic, bool)
+    out = sphere_faults(c, r, e, per, names)
+    if np.any(per) and not allow_periodic:
+        axes = ", ".join("xyz"[a] for a in range(3) if per[a])
+        out.append(f"periodic along {axes}: the laboratory's box has six walls, and a wall at a periodic "
+                   f"face cuts every contact across it, so the packing would not be tested as it is; "
+                   f"allowed: no periodic axis, or PERIODIC=walls to accept walls there")
+    ok = np.isfinite(r) & (r > 0) & np.all(np.isfinite(c), axis=1)
+    if not ok.any():
+        return out
+    c, r = c[ok], r[ok]
+    d = 2.0 * float(r.mean())
+    from yade_scripts.scene.boundary import wall_faces
+    L = np.diff(wall_faces(c, r, e, per), axis=1)[:, 0]
+    # the limits of every scene (params); the count of spheres is not one of them here: a box
+    # ≥ 4 D with φ ≥ 0.2 holds ≥ 25 spheres, and a crystal of 172 is an assembly
+    for ax in np.flatnonzero(L < PRM.MIN_BOX_DIAMETERS * d * (1 - 1e-12)):
+        out.append(f"the {'xyz'[ax]} edge of the box is {L[ax] / d:.2f} mean diameters; allowed "
+                   f"≥ {PRM.MIN_BOX_DIAMETERS:g} diameters (the walls would dominate)")
+    phi = float(np.pi / 6.0 * np.sum((2.0 * r) ** 3) / np.prod(L))
+    if phi < PRM.MIN_SOLID_FRACTION:
+        out.append(f"solid fraction {phi:.3f} of {len(r)} spheres in a box of {(L / d).round(2).tolist()} D; "
+                   f"allowed φ ≥ {PRM.MIN_SOLID_FRACTION:g} (too few spheres for the box)")
+    return out
 
 
 def check(path, periodic="refuse"):
@@ -236,35 +320,54 @@ def check(path, periodic="refuse"):
     Raises
     ------
     PackingError
-        Every fault of its spheres at once (:func:`check_spheres`), else the first other failed
-        check (module docstring), naming the number and the limit.
+        Every failed check at once (:func:`faults`), each naming the number and the limit.
     """
     PRM.validate_choice("PERIODIC", periodic, PERIODIC_CHOICES)
-    pk = check_spheres(path)
+    pk = read_checked(path)
     c, r, e, per = pk["centres"], pk["radius"], pk["edges"], pk["periodic"]
-    if np.any(per) and periodic == "refuse":
-        axes = ", ".join("xyz"[a] for a in range(3) if per[a])
-        _fail(path, f"periodic along {axes}: the laboratory's box has six walls, and a wall at a periodic "
-                    f"face cuts every contact across it, so the packing would not be tested as it is; "
-                    f"allowed: no periodic axis, or PERIODIC=walls to accept walls there")
-    d = 2.0 * float(r.mean())
+    failed = faults(c, r, e, per, allow_periodic=periodic == "walls")
+    if failed:
+        _fail(path, refusal(failed) + periodic_hint(pk["parameters"], failed))
+    return dict(measures(c, r, e, per), content_hash=layout.content_hash(path))
+
+
+def measures(centres, radius, edges, periodic):
+    """The measures of an accepted packing: ``N``, ``D_mean`` [m], ``faces`` (3, 2) [m] (the walls of
+    the scene), ``box_diameters`` (3,), ``phi``, ``max_overlap_D``, ``periodic`` (3,) bool."""
     from yade_scripts.scene.boundary import wall_faces
-    faces = wall_faces(c, r, e, per)
+    c, r, per = np.asarray(centres, float), np.asarray(radius, float), np.asarray(periodic, bool)
+    d = 2.0 * float(r.mean())
+    faces = wall_faces(c, r, np.asarray(edges, float), per)
     L = faces[:, 1] - faces[:, 0]
-    # the limits of every scene (params); the count of spheres is not one of them here: a box
-    # ≥ 4 D with φ ≥ 0.2 holds ≥ 25 spheres, and a crystal of 172 is an assembly
-    if L.min() < PRM.MIN_BOX_DIAMETERS * d * (1 - 1e-12):
-        ax = int(np.argmin(L))
-        _fail(path, f"the {'xyz'[ax]} edge of the box is {L[ax] / d:.2f} mean diameters; allowed "
-                    f"≥ {PRM.MIN_BOX_DIAMETERS:g} diameters (the walls would dominate)")
-    phi = float(np.pi / 6.0 * np.sum((2.0 * r) ** 3) / np.prod(L))
-    if phi < PRM.MIN_SOLID_FRACTION:
-        _fail(path, f"solid fraction {phi:.3f} of {len(r)} spheres in a box of "
-                    f"{(L / d).round(2).tolist()} D; allowed φ ≥ {PRM.MIN_SOLID_FRACTION:g} "
-                    f"(too few spheres for the box)")
     ov, _ = max_overlap(c, r)
-    return dict(N=len(r), D_mean=d, faces=faces, box_diameters=L / d, phi=float(phi), max_overlap_D=ov / d,
-                periodic=per, content_hash=layout.content_hash(path))
+    return dict(N=len(r), D_mean=d, faces=faces, box_diameters=L / d,
+                phi=float(np.pi / 6.0 * np.sum((2.0 * r) ** 3) / np.prod(L)), max_overlap_D=ov / d, periodic=per)
+
+
+#: the lab's own packings, by their generator (``/parameters`` ``algorithm``): what they are made for
+OWN_PACKINGS = {
+    "powell-sequential-deposition": (
+        "PACKING=aniso, a Powell deposit on a floor, periodic along x and y",
+        "the walled route settles it first (make triaxial: walls at its outermost spheres, gravity "
+        "settling, then the compression; yade_scripts/stages/settle.py), and BOUNDARY=periodic compacts its bulk "
+        "slab in a periodic cell (yade_scripts/stages/cell.py)"),
+    "jodrey-tory-inner-outer": (
+        "PACKING=iso, a Jodrey-Tory cube, periodic along x, y and z",
+        "the walled route puts walls at its outermost spheres and compresses it (make triaxial; no gravity "
+        "settling), and BOUNDARY=periodic compacts it in a periodic cell (yade_scripts/stages/cell.py)"),
+}
+
+
+def periodic_hint(parameters, failed):
+    """What to do with one of the lab's own periodic packings refused for its periodic axes
+    (``""`` for any other packing or refusal): it is made for the prepared routes, not to be tested as it is."""
+    own = OWN_PACKINGS.get(str(parameters.get("algorithm", "")))
+    if own is None or not any(f.startswith("periodic along") for f in failed):
+        return ""
+    what, routes = own
+    return (f"\n  hint: this is the lab's own {what}: not a packing to test as it is; {routes}. "
+            f"PERIODIC=walls tests it as it is between walls at its outermost spheres (the contacts across "
+            f"its periodic faces cut)")
 
 
 def describe(m):

@@ -15,8 +15,11 @@ contacts across those faces.
 The product follows :mod:`postprocess.contract.schema` (kind ``packing``: ``/particles/spheres/radius``,
 one ``position`` record, the box ``edges`` and ``periodic`` flags, ``/parameters`` with the
 source file and its SHA-256) and gets the packing measures of Table I in ``/summary``
-(:func:`postprocess.contract.measures.packing_summary`). Then it runs the acceptance checks and
-prints their verdict (exit status 2 if refused; the product is written anyway, to inspect).
+(:func:`postprocess.contract.measures.packing_summary`). The acceptance checks of a packing tested
+as it is (:func:`yade_scripts.packing.check.faults`, periodic axes allowed) run first: a packing
+that fails any is refused with every failed check, each naming the sphere (its index and its
+line of the file) and the value, and nothing is written (exit status 2); so is a file with lines
+that are not four numbers, every such line named.
 
 Command line::
 
@@ -39,15 +42,20 @@ from yade_scripts.packing.product import write_product
 UNITS = ("m", "mm")
 
 
-def read_xyzr(path):
-    """Centres ``(N, 3)`` and radii ``(N,)`` of a text file, in the file's unit.
+#: bad lines a refusal quotes one by one (it counts them all)
+BAD_LINES_SHOWN = 10
+
+
+def read_xyzr(path, with_lines=False):
+    """Centres ``(N, 3)`` and radii ``(N,)`` of a text file, in the file's unit (and with
+    ``with_lines`` the file line of each sphere).
 
     Raises
     ------
     ValueError
-        Naming the file and line of the first line that is not four finite numbers with r > 0.
+        Naming the file and line of every line that is not four finite numbers with r > 0.
     """
-    rows = []
+    rows, where, bad = [], [], []
     with open(path) as fh:
         for n, line in enumerate(fh, 1):
             text = line.split("#", 1)[0].replace(",", " ").split()
@@ -56,20 +64,29 @@ def read_xyzr(path):
             try:
                 v = [float(x) for x in text]
             except ValueError:
-                raise ValueError(f"{path}:{n}: {line.strip()!r} is not four numbers x y z r") from None
+                bad.append(f"{path}:{n}: {line.strip()!r} is not four numbers x y z r")
+                continue
             if len(v) != 4:
-                raise ValueError(f"{path}:{n}: {len(v)} numbers; expected four: x y z r")
-            if not all(np.isfinite(v)) or v[3] <= 0:
-                raise ValueError(f"{path}:{n}: {line.strip()!r}: every value finite and r > 0 required")
-            rows.append(v)
+                bad.append(f"{path}:{n}: {len(v)} numbers; expected four: x y z r")
+            elif not all(np.isfinite(v)) or v[3] <= 0:
+                bad.append(f"{path}:{n}: {line.strip()!r}: every value finite and r > 0 required")
+            else:
+                rows.append(v)
+                where.append(n)
+    if bad:
+        more = f"\n  … and {len(bad) - BAD_LINES_SHOWN} more" if len(bad) > BAD_LINES_SHOWN else ""
+        raise ValueError(f"{len(bad)} bad line(s), every one:\n  " + "\n  ".join(bad[:BAD_LINES_SHOWN]) + more)
     if not rows:
         raise ValueError(f"{path}: no sphere (expected lines of x y z r)")
     a = np.array(rows)
-    return a[:, :3], a[:, 3]
+    return (a[:, :3], a[:, 3], np.array(where)) if with_lines else (a[:, :3], a[:, 3])
 
 
 def convert(path, out, unit="m", box=None, periodic=(), tol=None):
     """Write the packing product of an ``x y z r`` file; return its path.
+
+    The packing is checked first (:func:`yade_scripts.packing.check.faults`, periodic axes
+    allowed): a packing that fails a check is refused and nothing is written.
 
     Parameters
     ----------
@@ -86,6 +103,13 @@ def convert(path, out, unit="m", box=None, periodic=(), tol=None):
     tol : float, optional
         Contact gap tolerance of the summary measures / mean diameter
         (default :data:`postprocess.contract.measures.CONTACT_TOL`).
+
+    Raises
+    ------
+    ValueError
+        A bad argument or bad lines of the file (every one named).
+    yade_scripts.packing.check.PackingError
+        Every failed check of the packing, each naming the sphere and its line; nothing written.
     """
     if unit not in UNITS:
         raise ValueError(f"unit={unit!r}: allowed {', '.join(UNITS)}")
@@ -95,7 +119,7 @@ def convert(path, out, unit="m", box=None, periodic=(), tol=None):
         raise ValueError(f"periodic={sorted(bad)}: allowed axes x, y, z")
     if not out.endswith(".h5"):
         raise ValueError(f"out={out!r}: the product must end in .h5")
-    c, r = read_xyzr(path)
+    c, r, lines = read_xyzr(path, with_lines=True)
     s = uconv(1.0, unit, "m")
     c, r = c * s, r * s
     if box is None:
@@ -105,6 +129,11 @@ def convert(path, out, unit="m", box=None, periodic=(), tol=None):
         lo, hi = b[:, 0], b[:, 1]
         if np.any(hi <= lo):
             raise ValueError(f"box={list(box)}: every axis needs lo < hi")
+    # before anything is written: a refused packing leaves no product (and no .part) to be taken for one
+    failed = PC.faults(c, r, np.column_stack([lo, hi]), per, allow_periodic=True,
+                       names=[f"sphere {i} (line {n})" for i, n in enumerate(lines)])
+    if failed:
+        raise PC.PackingError(f"{path}: refused for a test as it is, nothing written: {PC.refusal(failed)}")
     tol = ms.CONTACT_TOL if tol is None else tol
     summ = ms.packing_summary(c, r, lo, hi, periodic=per, tol=tol)
     with open(path, "rb") as fh:
@@ -130,15 +159,17 @@ def main(argv=None):
         if box is not None and len(box) != 6:
             raise ValueError(f"box={a.box!r}: six numbers xlo xhi ylo yhi zlo zhi")
         out = convert(a.xyzr, a.out, unit=a.unit, box=box, periodic=a.periodic.replace(",", " ").split())
-    except (OSError, ValueError) as e:
-        ap.error(str(e))
-    try:
-        m = PC.check(out, periodic="walls")
-        if any(m["periodic"]):
-            print("import_xyzr: periodic axes: accepted only with PERIODIC=walls", file=sys.stderr)
     except PC.PackingError as e:
-        print(f"import_xyzr: wrote {out}, but it is refused for a test as it is: {e}", file=sys.stderr)
+        print(f"import_xyzr: {e}", file=sys.stderr)
         return 2
+    except (OSError, ValueError) as e:
+        if "bad line" in str(e):   # the file, not the command line: every bad line, no usage text
+            print(f"import_xyzr: {a.xyzr}: {e}", file=sys.stderr)
+            return 2
+        ap.error(str(e))
+    m = PC.check(out, periodic="walls")   # the product as the stages will read it
+    if any(m["periodic"]):
+        print("import_xyzr: periodic axes: accepted only with PERIODIC=walls", file=sys.stderr)
     print(f"import_xyzr: {PC.describe(m)} -> {out}")
     return 0
 
