@@ -554,6 +554,34 @@ def read_csv(stem):
     return {tname: read_csv_table(f"{stem}_{tname}.csv", spec) for tname, spec in schema.LOCI_TABLES.items()}
 
 
+def printed_rows(rows, line, fitted, verdict, indent="  "):
+    """The printed lines of result ``rows``: each distinct line once (sets of rows that came out the
+    same, e.g. with and without a pressure cut above every pressure, are one), the rows not fitted
+    left out and counted in one line that says why (their verdicts).
+
+    Parameters
+    ----------
+    rows : list of dict
+    line : callable
+        The line of a row (without ``indent``).
+    fitted : callable
+        Whether a row was fitted.
+    verdict : callable
+        Why a row was not fitted (``"not fitted: 2 points (...)"``).
+    """
+    shown = list(dict.fromkeys(line(r) for r in rows if fitted(r)))
+    not_fitted = {line(r): verdict(r) for r in rows if not fitted(r)}
+    out = [indent + ln for ln in shown]
+    if not_fitted:
+        why = {}
+        for v in not_fitted.values():
+            v = str(v).split(": ", 1)[1] if str(v).startswith(("not fitted: ", "no trend fitted: ")) else str(v)
+            why[v] = why.get(v, 0) + 1
+        out.append(f"{indent}{len(not_fitted)} not fitted, not listed: "
+                   + "; ".join(f"{n} × {v}" if n > 1 else v for v, n in sorted(why.items(), key=lambda kv: -kv[1])))
+    return out
+
+
 def format_table(tables):
     """Human-readable points and fits, stresses in kPa."""
     pts, fits = tables["points"], tables["fits"]
@@ -587,8 +615,9 @@ def format_table(tables):
                             f"({cur['n_seed_loci'][i]} seeds)" if np.isfinite(cur['b_seeds_ci95'][i]) else ""))
     if tr is not None and len(tr["model"]):
         lines.append("curvature against ε across packings:")
-        for i in range(len(tr["model"])):
-            lines.append(f"  {tr['model'][i]} N={tr['N'][i]} I={tr['inertial_number'][i]:g}: {tr['verdict'][i]}")
+        lines += printed_rows(range(len(tr["model"])),
+                              lambda i: f"{tr['model'][i]} N={tr['N'][i]} I={tr['inertial_number'][i]:g}: {tr['verdict'][i]}",
+                              lambda i: np.isfinite(tr["slope"][i]), lambda i: tr["verdict"][i])
     return "\n".join(lines)
 
 
@@ -617,7 +646,10 @@ def main(argv=None):
     csvs = write_csv(tables, a.out)
     print(format_table(tables))
     n_ok = int(np.sum(tables["runs"]["status"] == "ok"))
-    print(f"\nloci: {n_ok}/{len(paths)} runs reached the q_T plateau; wrote {h5}, " + ", ".join(csvs))
+    n_out = int(np.sum(tables["runs"]["status"] == "untested"))
+    print(f"\nloci: {n_ok}/{len(paths)} runs reached the q_T plateau"
+          + (f" and are fitted ({n_out} outside the tested range left out)" if n_out else "")
+          + f"; wrote {h5}, " + ", ".join(csvs))
     return 0
 
 

@@ -193,19 +193,34 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
     return out
 
 
+def row_line(r):
+    """The verdict of one LOCI_MEASURES row in words."""
+    seeds = (f"{r['seeds_min']}" if r["seeds_min"] == r["seeds_max"] else f"{r['seeds_min']}–{r['seeds_max']}")
+    bs = ("" if not np.isfinite(r["b_seeds"]) else
+          f"; per-seed b = {r['b_seeds']:.3f} ± {r['b_seeds_ci95']:.3f} ({r['n_seed_loci']} seeds)")
+    return (f"{r['packing']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, "
+            f"{r['measure']}: {r['n_points']} pressures {r['P_min_Pa'] / 1e3:g}–{r['P_max_Pa'] / 1e3:g} kPa, "
+            f"{seeds} seed(s), ε = {r['fabric_eps0']:.3f}; q/p {r['q_over_p_low']:.3f} → "
+            f"{r['q_over_p_high']:.3f}; M = {r['M']:.4f} [{r['M_lo']:.4f}, {r['M_hi']:.4f}]; "
+            f"{r['verdict']}{bs}")
+
+
+def trend_line(r):
+    """The verdict of one LOCI_MEASURES_TREND row in words."""
+    return (f"{r['packings']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, {r['measure']}, "
+            f"P ≥ {r['P_min_Pa'] / 1e3:g} kPa, ε {r['eps_min']:.3f}…{r['eps_max']:.3f}: {r['verdict']}")
+
+
 def format_rows(rows):
-    """The verdicts in words, one line per packing and measure."""
-    lines = []
-    for r in rows:
-        seeds = (f"{r['seeds_min']}" if r["seeds_min"] == r["seeds_max"] else f"{r['seeds_min']}–{r['seeds_max']}")
-        bs = ("" if not np.isfinite(r["b_seeds"]) else
-              f"; per-seed b = {r['b_seeds']:.3f} ± {r['b_seeds_ci95']:.3f} ({r['n_seed_loci']} seeds)")
-        lines.append(f"  {r['packing']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, "
-                     f"{r['measure']}: {r['n_points']} pressures {r['P_min_Pa'] / 1e3:g}–{r['P_max_Pa'] / 1e3:g} kPa, "
-                     f"{seeds} seed(s), ε = {r['fabric_eps0']:.3f}; q/p {r['q_over_p_low']:.3f} → "
-                     f"{r['q_over_p_high']:.3f}; M = {r['M']:.4f} [{r['M_lo']:.4f}, {r['M_hi']:.4f}]; "
-                     f"{r['verdict']}{bs}")
-    return "\n".join(lines)
+    """The verdicts in words, one line per packing and measure: a line that several rows share
+    (the pressure cuts left the same points) once, the rows not fitted counted in one line."""
+    return "\n".join(loci.printed_rows(rows, row_line, lambda r: np.isfinite(r["b"]), lambda r: r["verdict"]))
+
+
+def format_trend(rows):
+    """The fabric trend's verdicts in words: each distinct line once (one packing pooled is that
+    packing apart), the rows not fitted counted in one line."""
+    return "\n".join(loci.printed_rows(rows, trend_line, lambda r: np.isfinite(r["slope"]), lambda r: r["verdict"]))
 
 
 def write_csv(rows, path):
@@ -244,10 +259,7 @@ def main(argv=None):
           f"95 % intervals; each row's pressures are listed):")
     print(format_rows(rows))
     print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
-    for r in trend:
-        print(f"  {r['packings']} [{r['compaction_end']}] {r['model']} N={r['N']} {r['boundary']}, {r['measure']}, "
-              f"P ≥ {r['P_min_Pa'] / 1e3:g} kPa, "
-              f"ε {r['eps_min']:.3f}…{r['eps_max']:.3f}: {r['verdict']}")
+    print(format_trend(trend))
     print(f"wrote {path}, {tpath}")
     return 0
 

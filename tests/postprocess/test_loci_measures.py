@@ -132,3 +132,28 @@ def test_a_run_the_runs_table_left_out_is_no_point_of_any_measure(status):
         assert got[m]["seeds_max"] == 3, m
         assert got[m]["b"] == want[m]["b"] and got[m]["M"] == want[m]["M"], m
     assert all(r["status"] == "not_used" for r in LM.measure_rows([odd], "peak"))
+
+
+def test_make_loci_prints_each_verdict_once_and_counts_the_unfitted(tmp_path, capsys):
+    """A campaign from 200 kPa up printed each measure's line twice (the 0 and 200 kPa cuts leave the
+    same points) and each trend line four times (one packing pooled is that packing apart), among rows of
+    "ε nan…nan: not fitted"; now each once, and one line counts the rows not fitted and says why."""
+    rows = [dict(r, fabric_eps0=0.03 + 0.01 * r["seed"]) for r in runs(seeds=3) if r["P_Pa"] >= 200e3]
+    few = [dict(r, packing="iso", fabric_eps0=0.0) for r in runs(seeds=2) if r["P_Pa"] in (200e3, 400e3)]
+    stem = str(tmp_path / "loci")
+    loci.write_csv({t: loci.table_columns(rows + few if t == "runs" else [], spec)
+                    for t, spec in schema.LOCI_TABLES.items()}, stem)
+    assert LM.main(["--loci", stem, "--min-P-kPa", "0", "200", "--out", str(tmp_path / "m.csv")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    measures = [ln for ln in out if ln.startswith("  aniso [handover] hertz N=2000 walls, ")]
+    assert len(measures) == len(set(measures)) and {ln.split(",")[1].split(":")[0] for ln in measures} == {
+        " plateau", " peak", " fixed"}, out
+    trend = [ln for ln in out if "P ≥ 200 kPa, ε" in ln]
+    assert len(trend) == len(set(trend)) and trend, out
+    assert not [ln for ln in out if "nan…nan" in ln or ": not fitted" in ln], out
+    unfitted = [ln for ln in out if "not fitted, not listed" in ln]
+    assert len(unfitted) == 2, out              # one for the measures, one for the trend
+    assert "× 2 points (the curvature needs at least 3)" in unfitted[0]
+    assert "seed loci (a trend over seeds needs 3 or more)" in unfitted[1]
+    # the table keeps every row (a figure reads it by its cut)
+    assert len(loci.read_csv_table(str(tmp_path / "m.csv"), schema.LOCI_MEASURES)["measure"]) == 12
