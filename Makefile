@@ -375,6 +375,9 @@ JOBS         ?= 1
 # a stage's recipe holds its product's lock file (<product>.lock): a campaign and a `make` typed by
 # hand never build one product at once (yade_scripts/orchestration/campaign.py, locked)
 LOCKED = $(PY) -m yade_scripts.orchestration.runner locked $@ --
+# when this make started: a product whose input this same make rebuilt is rebuilt without a line
+# of its own (the input's rebuild said why; VERBOSE=1 says each); a sub-make keeps its parent's
+export LAB_MAKE_STARTED := $(or $(LAB_MAKE_STARTED),$(shell date +%s.%N))
 PARTITION    ?=
 ACCOUNT      ?=
 TIME         ?=

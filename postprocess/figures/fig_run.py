@@ -68,7 +68,7 @@ def make_figure(path):
     outside = schema.untested_reasons(s)
     if outside:
         # one reason a line, wrapped to the axes' width: a reason is a sentence
-        title += "\n" + "\n".join(textwrap.fill(f"outside the tested range: {r}", 120) for r in outside)
+        title += "\n" + "\n".join(textwrap.fill(f"outside the tested range: {r}", 95) for r in outside)
     ax.set_title(title, fontsize=7)
     style.place_legend(ax, ncol=2, fontsize=6.5, handlelength=1.8, columnspacing=1.0)
     style.add_note(fig, note)

@@ -487,6 +487,36 @@ def test_locked_stage_waits_for_the_holder_and_keeps_its_product(in_tmp, monkeyp
         assert R.locked(product, cmd) == 0 and open(marker).read() == "xx"
 
 
+def test_a_chain_rebuilt_by_one_make_is_said_once(in_tmp, monkeypatch, capsys):
+    """After a code change `make triaxial` said "is out of date ...; rebuilding it" for the packing, the
+    settled, the compressed state and the run, each following from the one before; a product whose
+    input this same make rebuilt now goes without its line (VERBOSE=1 says it), one rebuilt by an
+    earlier make is said."""
+    from postprocess.contract.writer import RunWriter
+    monkeypatch.delenv(R.HELD_ENV, raising=False)
+    monkeypatch.delenv("VERBOSE", raising=False)
+    src, product = in_tmp / "settled.yade.gz", str(in_tmp / "compressed.h5")
+    src.write_text("old")
+    import hashlib
+    w = RunWriter(product, kind="compress", parameters={"input_sha256": hashlib.sha256(b"old").hexdigest(),
+                                                       "input_file": "settled.yade.gz"})
+    w.write_particles(np.arange(2), np.full(2, 1e-4))
+    w.set_box()
+    w.finish()
+    cmd = [PY, "-c", "pass"]
+    monkeypatch.setenv(R.MAKE_STARTED_ENV, repr(time.time() + 3600))    # the input: rebuilt before this make
+    src.write_text("new")
+    assert R.locked(product, cmd) == 0
+    assert f"campaign: {product} is out of date (its input {src} changed" in capsys.readouterr().err
+    monkeypatch.setenv(R.MAKE_STARTED_ENV, repr(time.time() - 1))       # ... by this make
+    src.write_text("newer")
+    assert R.locked(product, cmd) == 0
+    assert "out of date" not in capsys.readouterr().err
+    monkeypatch.setenv("VERBOSE", "1")
+    assert R.locked(product, cmd) == 0
+    assert "out of date" in capsys.readouterr().err
+
+
 def test_slurm_submission_chains_the_arrays(in_tmp, capsys):
     log = in_tmp / "sbatch.log"
     fake = in_tmp / "sbatch"

@@ -39,6 +39,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 from yade_scripts.orchestration import campaign as C
 from yade_scripts.orchestration import slurm
+from yade_scripts.core.verbosity import verbose
 from yade_scripts.orchestration.lock import LockBusy, ProductLock, lock_holder
 from yade_scripts.stages import provenance
 
@@ -480,9 +481,24 @@ def _rebuild(product, before):
         print(f"campaign: {product} was built by another runner while this one waited, but {why}; rebuilding it",
               file=sys.stderr, flush=True)
         return True
-    print(f"campaign: {product} is out of date ({why or 'make found a prerequisite newer than it'}); rebuilding it",
-          file=sys.stderr, flush=True)
+    if not (why and rebuilt_by_this_make(provenance.input_of(product))) or verbose():
+        print(f"campaign: {product} is out of date ({why or 'make found a prerequisite newer than it'}); rebuilding it",
+              file=sys.stderr, flush=True)
     return True
+
+
+#: environment variable with the time [s since the epoch] the top-level make started (the Makefile exports it)
+MAKE_STARTED_ENV = "LAB_MAKE_STARTED"
+
+
+def rebuilt_by_this_make(path):
+    """Whether ``path`` was written since the running make started (``$LAB_MAKE_STARTED``): a
+    product rebuilt because of it follows from that rebuild, which said why (one line for a chain
+    of settle, compress, triaxial rebuilt after a code change, not one per product)."""
+    try:
+        return path is not None and os.path.getmtime(path) >= float(os.environ[MAKE_STARTED_ENV])
+    except (KeyError, ValueError, OSError):
+        return False
 
 
 def _stopped_early(product, rc):

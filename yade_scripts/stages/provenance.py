@@ -94,6 +94,12 @@ def recorded_input(product, prm):
     return None
 
 
+def input_of(product):
+    """The input file the finished ``product`` records (:func:`recorded_input`), or None."""
+    got = _parameters_and_summary(product)
+    return None if got is None else recorded_input(product, got[0])
+
+
 def stale(product):
     """Why the finished ``product`` is not its current input's, or None if it is (or cannot tell).
 
