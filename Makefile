@@ -205,8 +205,14 @@ $(CRYSTAL): yade_scripts/packing/crystal.py $(PACK_SRC) | $(SETUP)
 	@mkdir -p $(@D)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.packing.crystal --lattice $(LATTICE) --cells $(CELLS) --out $@
 
-check-packing: | $(SETUP) ## check PACKING=path.h5 for a test as it is (box, φ, overlaps, walls)
-	@$(PY) -m yade_scripts.packing.check "$(PACKING)" --periodic $(PERIODIC)
+# PACKING=aniso or iso (the default aniso): the lab's own packing of N, SEED, at the layout's path
+CHECK_PACKING_FILE = $(if $(filter aniso iso,$(PACKING)),$(PACKING_FILE),$(PACKING))
+CHECK_PACKING_MISSING = make check-packing: PACKING=$(PACKING) is the lab's own packing of N=$(N), SEED=$(SEED) \
+  ($(or $(PACKING_FILE),no path: check N and SEED)), not made yet: make it first ($(if $(PACKING_FILE),make \
+  $(PACKING_FILE),make packings N=... SEED=...)), or give PACKING=path/to/packing.h5
+check-packing: | $(SETUP) ## check PACKING=path.h5 (or the lab's own aniso|iso packing of N, SEED) for a test as it is (box, φ, overlaps, walls)
+	@$(if $(filter aniso iso,$(PACKING)),test -f "$(PACKING_FILE)" || { echo "$(CHECK_PACKING_MISSING)" >&2; exit 2; };) \
+	  $(PY) -m yade_scripts.packing.check "$(CHECK_PACKING_FILE)" --periodic $(PERIODIC)
 
 ifeq ($(PREP)/$(BOUNDARY),none/periodic)
 $(error PREP=none with BOUNDARY=periodic: a packing tested as it is is confined between walls at its box's faces; allowed: BOUNDARY=walls with PREP=none)
@@ -248,17 +254,19 @@ $(MODEL_DIR)/compressed-%.h5: $(MODEL_DIR)/settled.h5 $(COMPRESS_CODE) $(DEM_COR
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.compress --settled $< --model $(MODEL) --preparation $* --out $@
 
 SHEAR_ARGS := $(if $(MAX_STRAIN),--max-strain $(MAX_STRAIN)) $(if $(RECORD_STRAIN),--record-strain $(RECORD_STRAIN))
+# --no-result: `make triaxial` prints the product's result block below (fig_run --print, whether the
+# stage ran or not), so the stage's own result line would say the same numbers twice
 ifeq ($(PREP),none)
 # the packing as it is: checked (yade_scripts/packing/check.py), confined, sheared; no settle, no compress
 $(TRIAX).h5: $(PACKING_FILE) $(TRIAXIAL_CODE) yade_scripts/packing/check.py $(DEM_CORE) | $(SETUP)
 	@mkdir -p $(@D)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.triaxial --packing $< --prep none --periodic $(PERIODIC) --rotations $(ROTATIONS) \
-	  --model $(MODEL) --P-kPa $(P) --I $(I) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
+	  --model $(MODEL) --P-kPa $(P) --I $(I) --out $@ $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS) --no-result
 else
 $(TRIAX).h5: $(COMPRESSED) $(TRIAXIAL_CODE) $(DEM_CORE) | $(SETUP)
 	$(Q)$(LOCKED) $(PY) -m yade_scripts.stages.triaxial --compressed $< --model $(MODEL) --P-kPa $(P) --I $(I) \
 	  --consolidation $(CONSOLIDATION) --rotations $(ROTATIONS) --boundary $(BOUNDARY) --out $@ \
-	  $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS)
+	  $(if $(strip $(VTK)),--vtk "$(VTK)") $(SHEAR_ARGS) --no-result
 endif
 
 $(TRIAX).json: $(TRIAX).h5
@@ -311,6 +319,10 @@ FIGDIR  := figures
 ##            the paper's committed tables); the paper's: FIG_TABLES=docs/figures, which
 ##            `make paper-tables` refreshes from the runs                (default results/figures)
 FIG_TABLES ?= results/figures
+##   INCLUDE_UNTESTED  1: `make loci` fits the runs made outside the tested ranges too (N, I, P
+##            outside yade_scripts/scene/params.py TESTED; their product says outside_tested_range);
+##            by default they are left out, one line each                  (default empty: left out)
+INCLUDE_UNTESTED ?=
 TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_dem_vs_emt
 FIG_COMMON    := postprocess/figures/style.py postprocess/figures/cli.py postprocess/figures/all.py
 LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
@@ -318,7 +330,7 @@ LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci
 .PHONY: loci paper-tables figures paper batch plateau-bench
 loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES (default results/figures)
 	@mkdir -p $(FIG_TABLES)
-	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI))
+	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI)) $(if $(filter-out 0,$(INCLUDE_UNTESTED)),--include-untested)
 	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
 	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
@@ -363,6 +375,9 @@ JOBS         ?= 1
 # a stage's recipe holds its product's lock file (<product>.lock): a campaign and a `make` typed by
 # hand never build one product at once (yade_scripts/orchestration/campaign.py, locked)
 LOCKED = $(PY) -m yade_scripts.orchestration.runner locked $@ --
+# when this make started: a product whose input this same make rebuilt is rebuilt without a line
+# of its own (the input's rebuild said why; VERBOSE=1 says each); a sub-make keeps its parent's
+export LAB_MAKE_STARTED := $(or $(LAB_MAKE_STARTED),$(shell date +%s.%N))
 PARTITION    ?=
 ACCOUNT      ?=
 TIME         ?=

@@ -157,6 +157,47 @@ def test_batch_is_the_runner_one_job_at_a_time(fake_make, in_tmp, capsys):
     assert len(_calls(in_tmp)) == len(calls)                                # nothing rebuilt
 
 
+def test_a_finished_line_is_not_run_again_unless_redo(fake_make, in_tmp, capsys, monkeypatch):
+    """``YADE_BATCH=table:line python -m yade_scripts.batch`` on a finished line says so and exits 0
+    without building; ``--redo`` builds it again, its PNG redrawn (none of the old run left)."""
+    from yade_scripts import batch as B
+    os.environ["FAKE_SECONDS"] = "0.1"
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")
+    assert B.main(["--make", fake_make]) == 0                     # first: the state, then the line
+    node = C.load(TINY, "4").lines[4].node
+    png, js = node.stem + ".png", node.stem + ".json"
+    before = {p: open(p, "rb").read() for p in (png, js)}
+    n = len(_calls(in_tmp))
+    capsys.readouterr()
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")                 # the runner pops it for its stages
+    assert B.main(["--make", fake_make]) == 0
+    out = capsys.readouterr().out
+    assert len(_calls(in_tmp)) == n, out                          # nothing built
+    assert "line 4: finished (q/p = 0.0400 ± 0.0010)" in out and "--redo to run it again" in out
+    monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")
+    assert B.main(["--make", fake_make, "--redo"]) == 0
+    calls = _calls(in_tmp)
+    assert [c["target"] for c in calls[n:]] == [node.product]     # the line again, not its state
+    assert open(png, "rb").read() != before[png] and open(js, "rb").read() != before[js]
+    assert os.path.getmtime(png) >= os.path.getmtime(node.product)
+    with pytest.raises(SystemExit):                                # --redo is for one line
+        B.main([TINY, "--redo", "--make", fake_make])
+
+
+def test_status_marks_a_line_outside_the_tested_range(fake_make, in_tmp):
+    """A finished line whose product says outside_tested_range shows "done (outside tested range) q/p = ..."."""
+    os.environ["FAKE_UNTESTED_P"] = "400"
+    os.environ["FAKE_UNTESTED"] = "N=200 is outside the tested 2000-8000: the anisotropic preparation ..."
+    camp = C.load(TINY)
+    sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
+    assert [sts[k][0] for k in (3, 4, 5)] == ["done", "done", "done"]
+    assert sts[4][1] == "(outside tested range) q/p = 0.0400 ± 0.0010" and sts[3][1] == "q/p = 0.0800 ± 0.0010"
+    text = C.format_states(camp, sts)
+    assert "line   4  done (outside tested range) q/p = 0.0400 ± 0.0010" in text
+    assert "line   3  done                 q/p = 0.0800" in text
+    assert "3 done (1 outside the tested range)" in text
+
+
 def _packing(path):
     from postprocess.contract.writer import RunWriter
     w = RunWriter(str(path), kind="packing", parameters={"N": 4, "seed": 1})
@@ -444,6 +485,36 @@ def test_locked_stage_waits_for_the_holder_and_keeps_its_product(in_tmp, monkeyp
     with ProductLock(product):
         monkeypatch.setenv(R.HELD_ENV, os.path.abspath(product))
         assert R.locked(product, cmd) == 0 and open(marker).read() == "xx"
+
+
+def test_a_chain_rebuilt_by_one_make_is_said_once(in_tmp, monkeypatch, capsys):
+    """After a code change `make triaxial` said "is out of date ...; rebuilding it" for the packing, the
+    settled, the compressed state and the run, each following from the one before; a product whose
+    input this same make rebuilt now goes without its line (VERBOSE=1 says it), one rebuilt by an
+    earlier make is said."""
+    from postprocess.contract.writer import RunWriter
+    monkeypatch.delenv(R.HELD_ENV, raising=False)
+    monkeypatch.delenv("VERBOSE", raising=False)
+    src, product = in_tmp / "settled.yade.gz", str(in_tmp / "compressed.h5")
+    src.write_text("old")
+    import hashlib
+    w = RunWriter(product, kind="compress", parameters={"input_sha256": hashlib.sha256(b"old").hexdigest(),
+                                                       "input_file": "settled.yade.gz"})
+    w.write_particles(np.arange(2), np.full(2, 1e-4))
+    w.set_box()
+    w.finish()
+    cmd = [PY, "-c", "pass"]
+    monkeypatch.setenv(R.MAKE_STARTED_ENV, repr(time.time() + 3600))    # the input: rebuilt before this make
+    src.write_text("new")
+    assert R.locked(product, cmd) == 0
+    assert f"campaign: {product} is out of date (its input {src} changed" in capsys.readouterr().err
+    monkeypatch.setenv(R.MAKE_STARTED_ENV, repr(time.time() - 1))       # ... by this make
+    src.write_text("newer")
+    assert R.locked(product, cmd) == 0
+    assert "out of date" not in capsys.readouterr().err
+    monkeypatch.setenv("VERBOSE", "1")
+    assert R.locked(product, cmd) == 0
+    assert "out of date" in capsys.readouterr().err
 
 
 def test_slurm_submission_chains_the_arrays(in_tmp, capsys):
