@@ -149,7 +149,7 @@ def test_killed_runner_reruns_to_the_end_without_rebuilding_whole_products(kille
     assert re.search(r"ε_q = 0\.[0-9]{4}, q/p = 0\.[0-9]{4} \[host \S+, pid \d+", text), text
     # the kill left half-written files behind, and nothing of them is taken for finished
     assert any(f.endswith(".h5.part") for f in k["left"]) and any(f.endswith(".lock") for f in k["left"])
-    assert k["after_kill"][ln][0] == "pending"  # its holder is dead: not running, not done
+    assert k["after_kill"][ln][0] == "stopped"  # its holder is dead: not running, not done, its .part left
     assert k["rerun"].returncode == 0, k["rerun"].stdout + k["rerun"].stderr
     assert all(s == "done" for s, _ in k["final"].values()), k["final"]
     # every product that was whole before the kill is the same file, untouched

@@ -211,9 +211,13 @@ def test_scaled_gravity_changes_the_time_scale_not_the_settled_state(tmp_path):
 
 
 @pytest.mark.yade
-def test_unstable_settle_stops_with_diagnosis(tmp_path):
-    """Two spheres overlapping by half a diameter explode: stop, say why, keep the .part readable."""
+def test_unstable_settle_stops_with_diagnosis(tmp_path, monkeypatch):
+    """Two spheres overlapping by half a diameter explode: stop, say why, keep the .part readable.
+
+    The packing check refuses such a packing before any YADE work (first assertion); it is set
+    aside here so that the stage's own instability stop is what is tested."""
     from postprocess.contract.h5md import Product
+    from yade_scripts.packing.check import PackingError
     from yade_scripts.stages import settle
     c, r, e, per = simple_cubic_stack(n=3, layers=2, periodic=False)
     c[1, 0] = c[0, 0] + 0.5 * D                      # overlap of 0.5 D with sphere 0
@@ -222,6 +226,10 @@ def test_unstable_settle_stops_with_diagnosis(tmp_path):
     pk = _write_packing(tmp_path / "bad.h5", c, r, e, per)
     out = str(tmp_path / "settled.h5")
     from yade_scripts.stages.skeleton import Instability
+    with pytest.raises(PackingError, match="spheres 0 and 1 overlap by 0.5 D"):
+        settle.run_settle(pk, out, max_steps=20000, min_steps=10, record_every=10, quiet=True)
+    assert not os.path.exists(out) and not os.path.exists(out + ".part")
+    monkeypatch.setattr(settle.packing_check, "check_spheres", lambda path: None)
     with pytest.raises(Instability, match="step"):
         settle.run_settle(pk, out, max_steps=20000, min_steps=10, record_every=10, quiet=True)
     assert not os.path.exists(out)

@@ -58,7 +58,7 @@ def prepared(tmp_path_factory):
 @pytest.mark.yade
 def test_killed_preparation_resumes_in_its_phase(prepared):
     assert prepared["killed_rc"] == 130, prepared["killed_log"][-2000:]
-    assert "interrupted at step" in prepared["killed_log"]
+    assert "interrupted (SIGTERM) at step" in prepared["killed_log"]
     assert "resuming from" in prepared["resumed_log"] and "(phase fade)" in prepared["resumed_log"]
     with Product(prepared["out"]) as p:
         s = p.summary

@@ -81,7 +81,9 @@ def test_loose_route_dilates_compacts_with_friction_and_holds(runs):
     assert s["preparation"] == "iso-loose" and prm["route"] == "loose"
     assert prm["dilation"] == pytest.approx((prm["phi_bulk_input"] / prm["loose_phi_bulk"]) ** (1 / 3))
     assert prm["dilation"] > 1.0 and z[0] == 0.0          # the dilated gas: no contact
-    assert phi[0] == pytest.approx(phi[-1], rel=0.3) and phi[0] < phi[-1]
+    # the box fraction of the dilated gas is below its bulk fraction (the wall layer is dilute), and the
+    # compaction raises it
+    assert phi[0] < prm["loose_phi_bulk"] and phi[0] < phi[-1]
     assert prm["mu_compaction"] == 0.2 and prm["p_cap"] == 200e3
     assert "jammed" in s["compact_stop"] or "creep limit" in s["compact_stop"]
     assert "held at p = 200" in s["hold_stop"] and s["coordination_final"] > 3.5
@@ -129,7 +131,7 @@ def test_linear_law_contact_stiffness_in_yade_is_hertzs_at_the_match():
         a = O.bodies.append(yade.utils.sphere((0, 0, 0), d / 2, material=glass, fixed=True))
         b = O.bodies.append(yade.utils.sphere((d - delta, 0, 0), d / 2, material=glass, fixed=True))
         coll, loop = models.get(model).functors()
-        O.engines = [yade.ForceResetter(), coll, loop]
+        O.engines = [yade.ForceResetter(), coll, loop, yade.NewtonIntegrator(gravity=(0, 0, 0))]
         O.dt = 1e-9
         O.step()
         kn[model] = O.interactions[a, b].phys.kn

@@ -82,7 +82,7 @@ def test_interrupted_settling_resumes_to_the_uninterrupted_result(settled_refere
                          ckpt, sig, after_step=late)
     assert rc != 0 and not os.path.exists(out), err[-1000:]
     if sig == signal.SIGTERM:
-        assert rc == 130 and "interrupted at step" in err
+        assert rc == 130 and "interrupted (SIGTERM) at step" in err
     r = subprocess.run(_settle(pk, out), env=ENV, cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "resuming from" in r.stderr

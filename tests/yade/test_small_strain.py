@@ -50,7 +50,8 @@ def test_fcc_elastic_limit_and_peak_in_one_product(fcc_product):
 @pytest.mark.yade
 def test_fine_records_agree_with_the_full_records(triax):
     """At the steps where both were taken, the fine records' wall stress is the full record's, their
-    q_T and q_N (YADE's C++ partition, the wall lever arm corrected) within 0.5 % of q; ≥ 100 fine
+    q_T and q_N (YADE's C++ partition, the wall lever arm corrected) within 0.5 % of the largest of q, q_T and
+    q_N (they differ by ≈ 0.2 % of q_T); ≥ 100 fine
     records at ε_q ≤ 0.01; the elastic limit in the summary and the JSON."""
     with Product(triax) as p:
         fs, _, fsig = p.series("fine_stress")
@@ -63,8 +64,10 @@ def test_fine_records_agree_with_the_full_records(triax):
         s = p.summary
     common, i, j = np.intersect1d(fs, steps, return_indices=True)
     assert common.size >= 3
-    q = np.abs(C.deviator_q(sig[j]))
     assert np.allclose(fsig[i], sig[j], rtol=1e-12, atol=1e-6)
+    # at the shear's start q is ~0 while q_T and q_N are not (the partition of an isotropic state):
+    # the scale is the largest of the three
+    q = np.max(np.abs([C.deviator_q(sig[j]), C.deviator_q(st[j]), C.deviator_q(sn[j])]), axis=0)
     assert np.all(np.abs(C.deviator_q(fst[i]) - C.deviator_q(st[j])) <= 5e-3 * q + 1.0)
     assert np.all(np.abs(C.deviator_q(fsn[i]) - C.deviator_q(sn[j])) <= 5e-3 * q + 1.0)
     assert np.sum(C.deviatoric_strain(feps) <= 0.01) >= 100

@@ -51,6 +51,7 @@ class Confine(Phase):
             models.set_friction(0.0)
         g = -self.goal()
         self.st.walls.drive(self.O, (True, True, True), (g, g, g))
+        self.last_goal = g
         self.start = self.O.iter
         self.k0 = None   # the checks' clock: its step count at the first tick (below)
         self.ticks = 0
@@ -70,9 +71,12 @@ class Confine(Phase):
     def tick(self):
         st, cfg = self.st, self.cfg
         ramping = bool(self.ramp) and self.O.iter - st.meta["confine_ramp_start"] <= self.ramp
-        if ramping:
+        if self.ramp:
+            # the last tick on the ramp may fall short of its end: the goal is set once more, to P
             g = -self.goal()
-            st.walls.set_goals(self.O, (g, g, g))
+            if g != self.last_goal:
+                st.walls.set_goals(self.O, (g, g, g))
+                self.last_goal = g
         sig = st.walls.stress(self.O)
         d = -np.diagonal(sig)
         self.err = float(np.max(np.abs(d - cfg.P)) / cfg.P)
