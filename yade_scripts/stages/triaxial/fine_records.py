@@ -45,19 +45,25 @@ class FineRecords:
             self.take(faces, 0.0)
 
     def resume(self):
-        """A resumed shear: the curves back from the product, the next record's strain."""
-        w = self.st.writer
+        """A resumed shear: the curves back from the product, the next record's strain, the
+        dissipation's zero."""
+        w, m = self.st.writer, self.st.meta
         got = {k: w.series(k) for k in FINE_SERIES}
-        if got["fine_strain"] is None or not len(got["fine_strain"][1]):
-            return
-        steps = got["fine_strain"][0]
-        times = w.f[schema.series_path("observables", "fine_strain")]["time"][()]
-        for k in range(len(steps)):
-            self.add({n: got[n][1][k] for n in FINE_SERIES if got[n] is not None}, float(times[k]))
-        self.next = next_fine_strain(self.curves["eq"][-1], self.cfg.record_strain, self.cfg.fine_ratio,
-                                     self.cfg.fine_from)
-        if self.energy and self.curves["eq"][-1] < self.cfg.energy_to:
+        if got["fine_strain"] is not None and len(got["fine_strain"][1]):
+            steps = got["fine_strain"][0]
+            times = w.f[schema.series_path("observables", "fine_strain")]["time"][()]
+            for k in range(len(steps)):
+                self.add({n: got[n][1][k] for n in FINE_SERIES if got[n] is not None}, float(times[k]))
+        last_eq = self.curves["eq"][-1] if self.curves["eq"] else 0.0
+        if self.cfg.fine_ratio:
+            self.next = next_fine_strain(last_eq, self.cfg.record_strain, self.cfg.fine_ratio, self.cfg.fine_from)
+        if self.energy and last_eq < self.cfg.energy_to:
             energy_on(self.O, True)
+        # YADE's dissipation counter starts again near 0 in a reloaded scene (and a checkpoint saved
+        # before the shear's start has no zero): the zero is set so that D goes on from the last
+        # fine record (the dissipation between that record and the checkpoint is lost)
+        last = self.curves["D"][-1] if self.curves["D"] else 0.0
+        m["fine_d0"] = friction_dissipation(self.O) - (last if np.isfinite(last) else 0.0)
 
     def maybe(self, faces, eq):
         """Take a fine record at this tick if one is due (timed in :attr:`seconds`)."""
