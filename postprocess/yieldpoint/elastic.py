@@ -37,6 +37,8 @@ value (a bias of the crossing under noise is in the error).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from postprocess.yieldpoint.results import PlateauNotReached, YieldPoint
@@ -67,12 +69,22 @@ def smooth_local(y, window=9):
     if w < 5:
         return y.copy()
     h = w // 2
-    P = np.linalg.pinv(np.vander(np.arange(-h, h + 1, dtype=float), 3))   # (3, w): the quadratic's coefficients
+    P = quadratic_fit(w)
     out = np.empty(n)
     out[h:n - h] = np.lib.stride_tricks.sliding_window_view(y, w) @ P[2]
     out[:h] = np.polyval(P @ y[:w], np.arange(w) - h)[:h]
     out[n - h:] = np.polyval(P @ y[n - w:], np.arange(w) - h)[w - h:]
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def quadratic_fit(w):
+    """(3, w) read-only: the least-squares quadratic's coefficients of ``w`` records at −w//2 … w//2
+    (kept: the bootstrap and the live measure smooth thousands of series of one window)."""
+    h = w // 2
+    P = np.linalg.pinv(np.vander(np.arange(-h, h + 1, dtype=float), 3))
+    P.flags.writeable = False
+    return P
 
 
 def noise_model(y, window=9):
@@ -310,25 +322,43 @@ def elastic_limit(eps_q, q, p, method=DEFAULT_METHOD, level=None, dissipation=No
         raise PlateauNotReached(f"{tag}: only {x.size} records, too few past the baseline's {fit.size}")
     res = measure(method, rec, fit, level, window)
     if res is None:
-        ind, base = indicator(method, rec, fit)
-        if ind is None:
-            raise PlateauNotReached(f"{tag}: no initial stiffness, dq/dε_q = {base['G0']:.4g} Pa over "
-                                    f"ε_q ≤ {fit_max:g}")
-        raise PlateauNotReached(f"{tag}: the indicator ends at {ind[-1]:.4g} < {level:g} at ε_q = {x[-1]:.4g}, "
-                                f"inside the elastic range (shear further)")
+        raise not_reached(tag, method, rec, fit, level, fit_max)
     extra = {k: v for k, v in res.items() if k not in ("eps_q", "value", "q", "p", "index")}
     se = se_e = float("nan")
     if n_boot:
-        vals, eps, centre, noise = bootstrap(method, rec, fit, level, window, n_boot, seed)
-        extra.update({f"noise_{k}": v for k, v in noise.items()}, n_boot_ok=int(vals.size))
-        if vals.size < max(10, n_boot // 2):
-            raise PlateauNotReached(f"{tag}: the indicator reaches {level:g} on only {vals.size} of {n_boot} "
-                                    f"surrogate records: the limit is not resolved at this noise")
-        centre = res["value"] if centre is None else centre
-        extra["bootstrap_bias"] = float(np.mean(vals) - centre)
-        se = float(max(np.std(vals, ddof=1), np.sqrt(np.mean((vals - centre) ** 2))))
-        se_e = float(np.std(eps, ddof=1))
+        se, se_e = bootstrap_error(tag, method, rec, fit, level, window, n_boot, seed, res["value"], extra)
     return result(tag, res["index"], res["eps_q"], res["value"], se, res["q"], res["p"], se_e, x.size, extra)
+
+
+def not_reached(tag, method, rec, fit, level, fit_max):
+    """The :class:`PlateauNotReached` of a record whose indicator does not reach ``level``: no
+    initial stiffness, or the record ends inside the elastic range."""
+    ind, base = indicator(method, rec, fit)
+    if ind is None:
+        return PlateauNotReached(f"{tag}: no initial stiffness, dq/dε_q = {base['G0']:.4g} Pa over "
+                                 f"ε_q ≤ {fit_max:g}")
+    return PlateauNotReached(f"{tag}: the indicator ends at {ind[-1]:.4g} < {level:g} at ε_q = {rec['x'][-1]:.4g}, "
+                             f"inside the elastic range (shear further)")
+
+
+def bootstrap_error(tag, method, rec, fit, level, window, n_boot, seed, value, extra):
+    """The bootstrap's (standard error of q/p, spread of ε_q) of the measure whose q/p is ``value``;
+    its noise, bias and count of good surrogates go into ``extra``.
+
+    Raises
+    ------
+    PlateauNotReached
+        If fewer than half the surrogates (and fewer than 10) reach ``level``.
+    """
+    vals, eps, centre, noise = bootstrap(method, rec, fit, level, window, n_boot, seed)
+    extra.update({f"noise_{k}": v for k, v in noise.items()}, n_boot_ok=int(vals.size))
+    if vals.size < max(10, n_boot // 2):
+        raise PlateauNotReached(f"{tag}: the indicator reaches {level:g} on only {vals.size} of {n_boot} "
+                                f"surrogate records: the limit is not resolved at this noise")
+    centre = value if centre is None else centre
+    extra["bootstrap_bias"] = float(np.mean(vals) - centre)
+    se = float(max(np.std(vals, ddof=1), np.sqrt(np.mean((vals - centre) ** 2))))
+    return se, float(np.std(eps, ddof=1))
 
 
 def result(criterion, index, eps_q, value, stderr, q, p, eps_q_stderr, n, extra):
@@ -426,15 +456,55 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
     si = np.asarray(sliding_interior, float) if sliding_interior is not None else np.full(x.shape, np.nan)
     if np.any(np.isfinite(si)):
         return first_sliding(x, q, p, si)
-    ok = np.isfinite(D) & np.isfinite(x)
-    idx = np.nonzero(ok)[0]
-    keep, last = [], -np.inf
-    for i in idx:                         # a strain that does not increase (a servo's first ticks) is dropped
-        if x[i] > last:
-            keep.append(i)
-            last = x[i]
-    k = np.array(keep, int)
+    k = product_rows(x, D)
     return elastic_limit(x[k], q[k], p[k], dissipation=D[k], volume=V[k], time=t[k], n_boot=n_boot)
+
+
+def product_rows(eps_q, dissipation):
+    """Indices of the fine records the default measure reads: dissipation counted (finite) and
+    the strain increasing (a strain that does not, a servo's first ticks, is dropped)."""
+    x, D = np.asarray(eps_q, float), np.asarray(dissipation, float)
+    idx = np.nonzero(np.isfinite(D) & np.isfinite(x))[0]
+    # a record is kept if it beats every earlier one (the largest kept so far is the largest of them)
+    before = np.maximum.accumulate(np.r_[-np.inf, x[idx][:-1]]) if idx.size else idx
+    return idx[x[idx] > before]
+
+
+def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None, fit_max=1e-4, min_fit=4):
+    """Whether the indicator :func:`product_limit` reads has reached its level at some record, unsmoothed.
+
+    The first sliding: some interior contact slides. The excess dissipation: its raw value (no
+    running quadratic; the creep baseline per unit time fitted as :func:`indicator` does) reaches
+    ``DEFAULT_LEVEL["dissipation"]``. A few array operations, where :func:`product_limit` smooths
+    and bootstraps: a running shear asks this at every fine record and measures the limit every
+    few records once it is True (yade_scripts/stages/triaxial/fine_records.py).
+
+    Parameters
+    ----------
+    eps_q, q, p, time, dissipation, volume : array_like, shape (n,)
+        As :func:`product_limit` (ε_q [1], q and p [Pa], time [s], dissipation [J], volume [m³]).
+    sliding_interior : array_like, shape (n,), optional
+        As :func:`product_limit`.
+    fit_max : float
+        The baseline's records: ε_q ≤ ``fit_max`` [1].
+    min_fit : int
+        Fewest records the baseline may be fitted on (fewer: False).
+
+    Returns
+    -------
+    bool
+    """
+    si = np.asarray(sliding_interior, float) if sliding_interior is not None else None
+    if si is not None and np.any(np.isfinite(si)):
+        return bool(np.nanmax(si) > 0)
+    x, q, p, t, D, V = (np.asarray(a, float) for a in (eps_q, q, p, time, dissipation, volume))
+    k = product_rows(x, D)
+    rec = {"x": x[k], "q": q[k], "p": p[k], "dissipation": D[k], "volume": V[k], "time": t[k]}
+    fit = np.nonzero(rec["x"] <= fit_max)[0]
+    if fit.size < min_fit or k.size <= fit.size or not np.all(rec["p"] > 0):
+        return False
+    ind, _ = indicator("dissipation", rec, fit)
+    return bool(np.max(ind) >= DEFAULT_LEVEL["dissipation"])
 
 
 def summary_entries(yp, why=None):

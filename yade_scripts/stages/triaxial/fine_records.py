@@ -6,6 +6,10 @@ record (:class:`yade_scripts.scene.fine.FineProbe`) at the control tick where on
 without a flush (the next full record's flush, or a checkpoint's, writes it to disk), keeps the
 curves the elastic limit is measured on, and switches the contact law's dissipation accounting
 off past ``energy_to``. A resumed shear rebuilds its curves from the (truncated) product.
+
+:class:`LiveLimit` measures the elastic limit on these curves while the shear runs, so that the
+stage stores the state there (``elastic_limit``, :meth:`TriaxialStage.follow_limit
+<yade_scripts.stages.triaxial.stage.TriaxialStage.follow_limit>`) rather than learn it at the end.
 """
 from __future__ import annotations
 
@@ -24,6 +28,66 @@ from yade_scripts.stages.triaxial.schedule import next_fine_strain
 CURVES = ("eq", "q", "p", "qT", "t", "D", "V", "s", "si")
 
 
+class LiveLimit:
+    """The elastic limit measured on the fine records while the shear runs.
+
+    :meth:`update` runs at each full record, before the stage keeps its states. A state can only
+    be a full record: the state is the first record whose measure finds the limit (at or past it,
+    since the measure reads the fine records up to it), and measures between records would not
+    make it an earlier one. It asks the cheap
+    :func:`~postprocess.yieldpoint.elastic.product_passed` until the raw indicator has passed its
+    level, then measures the limit (:func:`~postprocess.yieldpoint.elastic.product_limit` without
+    its bootstrap, which changes the error and not the strain). The record a shear stops at has
+    then measured the fine records its ``/summary`` reads. Once those can no longer change (the
+    dissipation accounting off, or an interior contact's first sliding seen) it measures once
+    more and stops.
+    """
+
+    def __init__(self):
+        self.passed = self.frozen = False
+        self.eps_q = None               # the last measure's ε_q [1] (None: not found)
+        self.seconds, self.measures = 0.0, 0
+
+    def update(self, curves, counting):
+        """At a full record.
+
+        Parameters
+        ----------
+        curves : dict
+            The fine records' curves (:data:`CURVES`: lists or arrays).
+        counting : bool
+            The dissipation is still counted (False: the records the measure reads are final).
+
+        Returns
+        -------
+        float or None
+            The limit's ε_q [1] if this call measured it and found it, else None.
+        """
+        if self.frozen:
+            return None
+        t0 = time.perf_counter()
+        c = {k: np.asarray(curves[k], float) for k in ("eq", "q", "p", "t", "D", "V", "si")}
+        if not self.passed:
+            self.passed = elastic.product_passed(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"])
+        found = None
+        if self.passed or not counting:
+            found = self.measure(c)
+            # the first sliding is the first interior record that slides: later records leave it
+            self.frozen = not counting or (self.passed and bool(np.any(np.isfinite(c["si"]))))
+        self.seconds += time.perf_counter() - t0
+        return found
+
+    def measure(self, c):
+        """The limit's ε_q on the curves ``c`` (arrays), or None if not found yet."""
+        self.measures += 1
+        try:
+            yp = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"], n_boot=0)
+        except (PlateauNotReached, ValueError):
+            yp = None
+        self.eps_q = None if yp is None else yp.strain
+        return self.eps_q
+
+
 class FineRecords:
     """The fine records of one shear run (the stage ``st``'s writer, walls, spheres, config, meta)."""
 
@@ -34,6 +98,8 @@ class FineRecords:
         self.seconds, self.n = 0.0, 0
         self.energy = st.meta.get("fine_energy", True)
         self.next = None
+        self.live = LiveLimit()
+        self._limit = None              # (records, the elastic_limit() answer on them)
 
     def start(self, faces):
         """The shear's start: the accounting on, the dissipation's zero, the record at ε_q = 0."""
@@ -69,6 +135,13 @@ class FineRecords:
             energy_on(self.O, False)           # its cost per step is gone; the records say NaN from here
             self.energy = self.st.meta["fine_energy"] = False
 
+    def at_record(self):
+        """At a full record, before the stage keeps its states: the elastic limit on every fine
+        record so far (:class:`LiveLimit`), handed to the stage if found."""
+        eps_q = self.live.update(self.curves, self.energy)
+        if eps_q is not None:
+            self.st.follow_limit(eps_q)
+
     def take(self, faces, eq):
         """Record the state now (no flush) and schedule the next."""
         O, m = self.O, self.st.meta
@@ -96,17 +169,23 @@ class FineRecords:
 
     def elastic_limit(self):
         """The product's elastic limit on these curves (:func:`postprocess.yieldpoint.elastic.product_limit`):
-        (YieldPoint or None, why not or None)."""
-        c = {k: np.asarray(v, float) for k, v in self.curves.items()}
-        try:
-            return elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"]), None
-        except (PlateauNotReached, ValueError) as e:
-            return None, str(e)
+        (YieldPoint or None, why not or None). Kept until a record is added: the end of the shear
+        asks twice (its state, its ``/summary``), and the bootstrap is the cost."""
+        n = len(self.curves["eq"])
+        if self._limit is None or self._limit[0] != n:
+            c = {k: np.asarray(v, float) for k, v in self.curves.items()}
+            try:
+                got = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"]), None
+            except (PlateauNotReached, ValueError) as e:
+                got = None, str(e)
+            self._limit = (n, got)
+        return self._limit[1]
 
     def summary(self):
         """``/summary`` entries: the elastic limit (``elastic_limit_*``) and the records' count and cost."""
         yp, why = self.elastic_limit()
         s = {"shear_fine_records": len(self.curves["eq"]), "shear_fine_records_last_run": self.n,
-             "shear_fine_seconds_last_run": self.seconds}
+             "shear_fine_seconds_last_run": self.seconds, "shear_limit_seconds_last_run": self.live.seconds,
+             "shear_limit_measures_last_run": self.live.measures}
         s.update(elastic.summary_entries(yp, why))
         return s

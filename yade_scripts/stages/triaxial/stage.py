@@ -34,6 +34,8 @@ from yade_scripts.stages.triaxial.fine_records import FineRecords
 from yade_scripts.stages.triaxial.phases import Confine, Shear
 
 VTK_LABEL = "lab_vtk"
+#: the state the live elastic limit names (schema.STATES["triaxial"])
+LIMIT = "elastic_limit"
 
 
 class TriaxialStage(Stage):
@@ -205,6 +207,8 @@ class TriaxialStage(Stage):
         p = obs["mean_pressure"]
         records.add_curve(self.curves, eq, obs["stress"], obs["stress_normal"], obs["stress_tangential"])
         self.last_qp = float(C.deviator_q(obs["stress"])) / p if p > 0 else float("nan")
+        if self.fine is not None:
+            self.fine.at_record()      # the elastic limit so far, before this record may be its state
         self.keep_states(obs, eq)
         return obs
 
@@ -221,6 +225,31 @@ class TriaxialStage(Stage):
         step ``step`` (either may be None; with neither, the next record). The request is kept
         in ``meta``, so over a resume too; a second request for a name replaces the first."""
         self.meta.setdefault("state_targets", {})[state] = {"eps_q": eps_q, "step": step}
+
+    def follow_limit(self, eps_q):
+        """The elastic limit measured so far is at ``eps_q`` [1] (the fine records' :class:`LiveLimit
+        <yade_scripts.stages.triaxial.fine_records.LiveLimit>`): its state is the kept record if that
+        is at or past it, else the first record at or past it (requested, replacing the kept one)."""
+        kept = self.meta.get(states.KEPT, {}).get(LIMIT)
+        if kept is not None and kept["attrs"]["eps_q"] >= eps_q:
+            self.meta.get("state_targets", {}).pop(LIMIT, None)   # an earlier request past it is moot
+        else:
+            self.name_state(LIMIT, eps_q=eps_q)
+
+    def settle_limit(self, yp):
+        """At the end, the final elastic limit ``yp`` (YieldPoint or None) against its kept state:
+        none without a limit; True if the kept state is missing or before it (the state is then
+        the scene now, past every fine record), else False."""
+        m = self.meta
+        m.get("state_targets", {}).pop(LIMIT, None)
+        kept = m.get(states.KEPT, {}).get(LIMIT)
+        if yp is None:
+            m.get(states.KEPT, {}).pop(LIMIT, None)
+            return False
+        if kept is not None and kept["attrs"]["eps_q"] >= yp.strain:
+            return False
+        m.get(states.KEPT, {}).pop(LIMIT, None)
+        return True
 
     def keep_states(self, obs, eq):
         """After each shear record: keep it as the peak if its q/p is the largest so far, and as
@@ -290,9 +319,22 @@ class TriaxialStage(Stage):
 
     # -- the end -------------------------------------------------------------------------------
     def summary(self, reasons):
+        late = self.settle_limit(self.fine.elastic_limit()[0] if self.fine is not None else None)
         states.write_kept(self.writer, self.meta)    # the peak (and named states), before the final frame
-        states.write_now(self.writer, self.O, "final", self.spheres, self.walls, self.meta["mu"])
+        O, mu = self.O, self.meta["mu"]
+        pos, faces, table = observe.current_table(O, self.walls, self.spheres, mu)
+        states.write(self.writer, "final", int(O.iter), float(O.time), pos, faces, table, mu)
+        if late:      # no record at or past the final limit: the final scene is the first state past it
+            states.write(self.writer, LIMIT, int(O.iter), float(O.time), pos, faces, table, mu, frame=False,
+                         attrs=self.scene_attrs(faces))
         return summaries.summary(self, reasons)
+
+    def scene_attrs(self, faces):
+        """:meth:`state_attrs` of the scene now (box ``faces`` [m]), from the walls' stress."""
+        sig = self.walls.stress(self.O, faces)
+        p = float(C.mean_pressure(sig))
+        return {"eps_q": float(C.deviatoric_strain(np.log((faces[:, 1] - faces[:, 0]) / self.L0))),
+                "q_over_p": float(C.deviator_q(sig)) / p if p > 0 else float("nan")}
 
     def finish(self, summary):
         # the JSON first: once the product has its final name, make takes the stage as done
