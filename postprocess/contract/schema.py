@@ -173,8 +173,7 @@ STATES = {
     "compress": {"final": "the compressed state the triaxial test starts from (friction restored)"},
     "triaxial": {
         "confined": "the end of the confinement to P: the shear's first record",
-        "elastic_limit": "the shear's first record at or past the elastic limit of /summary (elastic_limit_eps_q), "
-                         "found while the shear runs; only with that limit (no record past it: the final scene)",
+        "elastic_limit": "the first shear record at or past /summary's elastic_limit_eps_q (docs/states.md)",
         "peak": "the shear record of the largest q/p (the paper's q over p, wall stress); the summary's "
                 "peak_q_over_p is the largest control tick, within one record spacing of it",
         "final": "the state the shear ended in (one step after its last record)",

@@ -17,6 +17,11 @@ import importlib
 import os
 import sys
 
+from postprocess import dem_vs_emt, loci
+from postprocess.figures import fig4, fig8, fig_dem_vs_emt, fig_partition
+from postprocess.figures.cli import LOCI_FILE
+from postprocess.runs import find_triaxial, load_triaxial
+
 #: the figure modules of this package, in paper order (Figs. 1–3, fig1–fig3, come from
 #: `make emt-figures`; Table I from `make table1`)
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
@@ -30,7 +35,6 @@ RUNS_ARGS = {"fig4": ["--runs"]}
 def table_args(name, folder):
     """Arguments that make figure ``name`` draw from the tables in ``folder``."""
     if name == "fig4":
-        from postprocess.figures import fig4
         return ["--table", os.path.join(folder, os.path.basename(fig4.TABLE))]
     return ["--tables", folder]
 
@@ -38,12 +42,6 @@ def table_args(name, folder):
 def write_tables(folder, runs="runs", loci_file=None, log=print):
     """Write the figures' tables into ``folder`` from the runs under ``runs`` and the loci
     table ``loci_file`` (default ``results/loci.h5``, ``make loci``); return the paths."""
-    from postprocess import dem_vs_emt, loci
-    from postprocess.runs import find_triaxial, load_triaxial
-
-    from postprocess.figures import fig8, fig_dem_vs_emt, fig_partition
-    from postprocess.figures.cli import LOCI_FILE
-
     loci_file = loci_file or LOCI_FILE
     if not os.path.exists(loci_file):
         raise FileNotFoundError(f"no loci table {loci_file} (make loci writes it from the runs)")

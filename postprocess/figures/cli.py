@@ -6,6 +6,11 @@ import glob
 import os
 import sys
 
+import numpy as np
+
+from postprocess.contract.h5md import Product
+from postprocess.figures import style
+
 FIG_DIR = "figures"
 LOCI_FILE = os.path.join("results", "loci.h5")
 
@@ -16,8 +21,6 @@ class MissingInput(RuntimeError):
 
 def products_of_kind(kind, paths=None, root="runs"):
     """Finished products of a kind among ``paths`` (default: every ``root/**/*.h5``)."""
-    from postprocess.contract.h5md import Product
-
     cand = list(paths) if paths else sorted(glob.glob(os.path.join(root, "**", "*.h5"), recursive=True))
     out = []
     for p in cand:
@@ -39,8 +42,6 @@ def parser(prog, description, default_out):
 
 def run_main(name, build, argv_ns):
     """Call ``build(ns) -> fig``, save it, report; a :class:`MissingInput` is a clear skip (exit 0)."""
-    from postprocess.figures import style
-
     try:
         fig = build(argv_ns)
     except MissingInput as e:
@@ -54,8 +55,6 @@ def run_main(name, build, argv_ns):
 def lines_by_gid(fig, prefix=""):
     """``{gid: (xdata, ydata)}`` of every Line2D in ``fig`` whose gid starts with ``prefix``
     (what the tests read back instead of pixels)."""
-    import numpy as np
-
     out = {}
     for ax in fig.axes:
         for ln in ax.get_lines():

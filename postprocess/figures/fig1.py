@@ -13,6 +13,10 @@ import argparse
 import sys
 
 import numpy as np
+from matplotlib.legend_handler import HandlerTuple
+
+import emt
+from postprocess.figures import style
 
 QUANTITY = "gamma"
 YLABEL = r"shear strain $\hat{\gamma} = -(E_{xx} - E_{zz})/2$"
@@ -31,8 +35,6 @@ def plot(ax, data, quantity, scale=1.0):
     ``(handles, labels)``: one entry per ε, the ε* curve and its dot in one (a tuple handle,
     :data:`HANDLER_MAP`).
     """
-    from postprocess.figures import style
-
     p_kpa = style.kpa(data["p"])
     handles, labels = [], []
     for i, c in enumerate(data["curves"]):
@@ -55,7 +57,6 @@ def plot(ax, data, quantity, scale=1.0):
 
 
 def _handler_map():
-    from matplotlib.legend_handler import HandlerTuple
     return {tuple: HandlerTuple(ndivide=None, pad=0.4)}
 
 
@@ -78,8 +79,6 @@ def emt_figure_main(argv, doc, default_out, draw, nrows=1):
     ap.add_argument("--out", default=default_out, help="output prefix: writes PREFIX.pdf and PREFIX.png")
     ap.add_argument("--n-p", type=int, default=60, help="pressures per curve (default 60)")
     a = ap.parse_args(argv)
-    from postprocess.figures import style
-
     style.save(make_figure(draw, a.n_p, nrows), a.out, close=True)
     return 0
 
@@ -87,9 +86,6 @@ def emt_figure_main(argv, doc, default_out, draw, nrows=1):
 def make_figure(draw, n_p=60, nrows=1):
     """An EMT figure (not saved): ``draw(ax, data)`` on ``emt.figure_data`` at ``n_p`` pressures
     (``nrows`` = 2: ``draw(axes, data)`` on two panels sharing p)."""
-    import emt
-    from postprocess.figures import style
-
     data = emt.figure_data(p=emt.paper_data.pressure_grid(n_p))
     if nrows == 1:
         fig, ax = style.figure()
@@ -103,8 +99,6 @@ def make_figure(draw, n_p=60, nrows=1):
 
 def legend(ax, handles, labels, under=None):
     """The EMT figures' legend: inside where it covers no curve, else below (``under`` that panel)."""
-    from postprocess.figures import style
-
     style.place_legend(ax, handles, labels, under=under, fontsize=6, ncol=1, handlelength=2.6, below={"ncol": 2},
                        handler_map=_handler_map())
 

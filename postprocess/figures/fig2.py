@@ -9,15 +9,13 @@ from __future__ import annotations
 
 import sys
 
-from postprocess.figures import fig1
+from postprocess.figures import fig1, style
 
 YLABEL = r"volume strain $\hat{\Delta} = -(2E_{xx} + E_{zz})$"
 
 
 def draw(axes, data):
     """Δ̂(p) per ε (top) and Δ̂(ε)/Δ̂(0) − 1 [%] (bottom, gids ``rel:<ε>``)."""
-    from postprocess.figures import style
-
     ax, axr = axes
     handles, labels = fig1.plot(ax, data, "Delta")
     ax.set_ylabel(YLABEL)

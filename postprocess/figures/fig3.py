@@ -12,14 +12,12 @@ import sys
 
 import numpy as np
 
-from postprocess.figures import fig1
+from postprocess.contract.units import kPa
+from postprocess.figures import fig1, style
 
 
 def draw(ax, data):
     """The loci of ``emt.figure_data`` (q in kPa) and the straight continuation of the ε* one."""
-    from postprocess.figures import style
-    from postprocess.contract.units import kPa
-
     handles, labels = fig1.plot(ax, data, "q", scale=kPa(1.0))  # q in kPa
     p_kpa = style.kpa(data["p"])
     star = data["curves"][-1]

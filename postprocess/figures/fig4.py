@@ -38,12 +38,15 @@ import os
 import sys
 
 import numpy as np
+from scipy import special
 
 from postprocess.contract import conventions as C
+from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
 
 from postprocess.figures import style
 from postprocess.figures.cli import MissingInput, parser, products_of_kind, run_main
+from postprocess.table1 import PAPER
 
 X_CHOICES = ("solid_fraction", "solid_fraction_bulk", "strain")
 _X_LABEL = {"solid_fraction": "solid fraction φ (the walls' box)",
@@ -116,7 +119,6 @@ def _row(name, d, i, columns):
 def export_table(series, path):
     """Write the series (:func:`read_compress` dicts) as the figure's CSV table (:data:`COLUMNS`),
     atomically; an absent series is an empty cell."""
-    from postprocess.contract.atomic import atomic_write_text
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
@@ -171,7 +173,6 @@ def export_states(series, path):
     """Write the last record of each series (:func:`read_compress` or :func:`read_table`
     dicts) as the table of compressed states (:data:`STATE_COLUMNS`), atomically; one row per
     (packing, preparation, N, seed), the first series of a key kept."""
-    from postprocess.contract.atomic import atomic_write_text
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(STATE_COLUMNS)
@@ -245,7 +246,6 @@ def isotropic_bound(series, preparation="handover", level=0.95):
         ``upper_scatter`` (the ``level`` upper bounds of |E ε_iso|: |mean| + z·se_iid and
         |mean| + t·se_scatter).
     """
-    from scipy import stats
     eps, sig = [], []
     for (pk, prep, _), v in end_values(series).items():
         if pk == "iso" and prep == preparation:
@@ -261,8 +261,10 @@ def isotropic_bound(series, preparation="handover", level=0.95):
     se_sc = se_iid * float(np.sqrt(chi2)) if n > 1 else float("nan")
     q = 0.5 + 0.5 * level
     return dict(n=n, mean=m, chi2_dof=chi2, se_iid=se_iid, se_scatter=se_sc,
-                upper_iid=abs(m) + float(stats.norm.ppf(q)) * se_iid,
-                upper_scatter=abs(m) + float(stats.t.ppf(q, n - 1)) * se_sc if n > 1 else float("nan"))
+                # the normal's and Student's t quantiles (scipy.stats' norm.ppf and t.ppf are these, without
+                # the 1.2 s of importing scipy.stats)
+                upper_iid=abs(m) + float(special.ndtri(q)) * se_iid,
+                upper_scatter=abs(m) + float(special.stdtrit(n - 1, q)) * se_sc if n > 1 else float("nan"))
 
 
 def summary_lines(series):
@@ -320,7 +322,6 @@ def make_figure(series, x="solid_fraction"):
         if d["coordination"] is not None:
             (lk,) = axk.plot(xs, d["coordination"], color=st["color"], ls=ls, lw=0.8, label=label)
             lk.set_gid(f"coordination:{d['path']}")
-    from postprocess.table1 import PAPER
     t1 = PAPER["aniso"]["eps"]
     ax.axhline(t1, color="0.4", ls=":", lw=0.8, gid="table1", label=f"Table I, gravitational: ε = {t1:g}")
     ax.axhspan(*PAPER_END_RANGE, color="0.85", lw=0, zorder=0, gid="paper_end",

@@ -25,9 +25,14 @@ import os
 import sys
 
 import numpy as np
+from matplotlib.legend_handler import HandlerTuple
+from scipy import stats
 
+from postprocess import loci, loci_measures
+from postprocess.contract import schema
 from postprocess.figures import style
 from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
+from postprocess.yieldpoint.plateau import FIXED_STRAIN
 
 #: markers of the paper: anisotropic squares, isotropic diamonds
 MARKERS = {"aniso": "s", "iso": "D"}
@@ -122,7 +127,6 @@ def peak_points(pts, idx):
     no interval for one seed), or None if the table has no peak column."""
     if "peak_q_over_p" not in pts:
         return None
-    from scipy import stats
     v = np.asarray(pts["peak_q_over_p"][idx], float)
     se = np.asarray(pts.get("peak_q_over_p_err", np.full(v.shape, np.nan))[idx], float)
     n = np.asarray(pts["n_seeds"][idx], float)
@@ -154,9 +158,6 @@ def measure_tables(tables, measure):
     """
     if measure == "plateau":
         return tables["points"], tables["fits"], tables.get("curvature")
-    from postprocess import loci, loci_measures
-    from postprocess.contract import schema
-
     runs = tables.get("runs")
     if runs is None or not len(runs.get("packing", ())):
         return None
@@ -198,8 +199,6 @@ def make_figure(tables, measures=HEADLINE):
     ``<packing>/<model>/N<N>/I<I>`` (``/<compaction_end>`` appended unless walls, then every other
     key that is not its default, e.g. ``/periodic``).
     """
-    from matplotlib.legend_handler import HandlerTuple
-
     pts = tables["points"]
     gr = groups(pts)
     if not gr:
@@ -298,15 +297,12 @@ def _plateau_panel(axp, tables, gr, multi, pp, pts):
             labels.append(rf"{name}: $q \propto p^b$, b = {_interval(f)}")
     axp.set_ylabel(style.Q_OVER_P_LABEL + " at the\n" + r"$q_T$-plateau onset")
     axp.set_title(r"the paper's measure, the $q_T$-plateau onset: " + ILL, fontsize=6, pad=2)
-    from matplotlib.legend_handler import HandlerTuple
     style.place_legend(axp, handles, labels, fontsize=6, handlelength=2.4, inside=(),
                        handler_map={tuple: HandlerTuple(ndivide=1)})
 
 
 def caption(tables, pts, measures, plateau_below):
     """The caption under the figure: what the markers, bars, lines and symbols are."""
-    from postprocess.yieldpoint.plateau import FIXED_STRAIN
-
     named = {"peak": "the peak of $q$ over the test (the strength; filled markers, solid lines)",
              "fixed": rf"$q$ at the deviatoric strain $\varepsilon_q$ = {FIXED_STRAIN:g} (open markers, dashed lines)",
              "plateau": r"$q$ at the onset of the $q_T$ plateau"}
@@ -343,21 +339,17 @@ TABLE_STEM = "loci"
 
 
 def load(path):
-    from postprocess.loci import read_hdf5
-
     if not os.path.exists(path):
         raise MissingInput(f"no loci table {path} (run `make loci`)")
-    return read_hdf5(path)[0]
+    return loci.read_hdf5(path)[0]
 
 
 def load_tables(folder):
     """The loci tables of a tables folder (``loci_*.csv``, written by ``make loci``)."""
-    from postprocess.loci import read_csv
-
     stem = os.path.join(folder, TABLE_STEM)
     if not os.path.exists(stem + "_points.csv"):
         raise MissingInput(f"no loci tables {stem}_*.csv (run `make loci` to write them from the runs)")
-    return read_csv(stem)
+    return loci.read_csv(stem)
 
 
 def main(argv=None):

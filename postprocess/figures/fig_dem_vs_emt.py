@@ -26,7 +26,11 @@ import os
 import sys
 
 import numpy as np
+from matplotlib.legend_handler import HandlerTuple
+from matplotlib.ticker import MaxNLocator
 
+import emt
+from postprocess import dem_vs_emt
 from postprocess.figures import style
 from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
 from postprocess.figures.fig8 import MARKERS, key_extras, key_name, caption_line, groups, interval_columns, load
@@ -65,11 +69,7 @@ def emt_locus(p_pa, eps, k=np.nan, phi=np.nan):
     -------
     (q [Pa] ndarray, used dict, bent bool ndarray)
     """
-    import emt
-
-    from postprocess.dem_vs_emt import specimen
-
-    sp = specimen(eps, k, phi)
+    sp = dem_vs_emt.specimen(eps, k, phi)
     res = emt.locus(np.asarray(p_pa, float), sp)
     return np.asarray(res.q, float), {"eps": sp.fabric.eps, "k": sp.fabric.k, "phi": sp.phi}, \
         np.asarray(res.bent, bool)
@@ -93,73 +93,96 @@ def make_figure(table, n_curve=60):
     curves (solid, dashed, dotted side by side); panel (b)'s ε range is that of its data (the
     points, their error bars and their match lines), ω drawn over it.
     """
-    from matplotlib.legend_handler import HandlerTuple
-
-    from postprocess.dem_vs_emt import omega
-
     gr = groups(table)
     if not gr:
         raise MissingInput("the DEM-vs-EMT table has no point")
-    p_hw, q_hw, qp_hw, _ = interval_columns(table)
+    intervals = interval_columns(table)[:3]
     st_all = structure(table)
     fig, (ax, axe) = style.stacked((2.0, 1.6), (1.3,))
-    pmax = float(np.nanmax(table["p_Pa"] + np.nan_to_num(p_hw))) * 1.05
+    pmax = float(np.nanmax(table["p_Pa"] + np.nan_to_num(intervals[0]))) * 1.05
     pp = np.linspace(pmax / n_curve, pmax, n_curve)
     multi = len({k[1:] for k in gr}) > 1
     handles, labels = [], []
     xs = []
     for key, idx in gr.items():
-        packing, suffix = key[0], _suffix(key, multi)
-        pst = style.packing_style(packing)
-        name = key_name(key, multi)
-        mk = dict(ls="none", marker=MARKERS.get(packing, "o"), mfc="white", color=pst["color"], ms=3.2,
-                  capsize=1.5, elinewidth=0.6, zorder=3)
-        cont = ax.errorbar(style.kpa(table["p_Pa"][idx]), style.kpa(table["q_Pa"][idx]),
-                           xerr=style.kpa(p_hw[idx]), yerr=style.kpa(q_hw[idx]), **mk)
-        cont.lines[0].set_gid(f"dem:{suffix}")
-        handles.append(cont.lines[0])
-        labels.append(f"DEM, {name}")
-        s = st_all[key]
-        lines, parts, kphi = [], [], ""
-        for kind, ls in EPS_KINDS:
-            eps = s["eps" if kind == "tested" else f"eps_{kind}"]
-            if not np.isfinite(eps):
-                print(f"fig_dem_vs_emt: no {kind} ε for {name}: that EMT curve skipped", file=sys.stderr)
-                continue
-            try:
-                q, used, bent = emt_locus(pp, eps, s["k"], s["phi"])
-            except Exception as e:  # an EMT domain error must not sink the DEM part of the figure
-                print(f"fig_dem_vs_emt: EMT failed for {name} (ε={eps:.3g}): {e}", file=sys.stderr)
-                continue
-            (ln,) = ax.plot(style.kpa(pp), style.kpa(q), color=pst["color"], lw=0.9, ls=ls,
-                            gid=("emt:" if kind == "tested" else f"emt_{kind}:") + suffix)
-            lines.append(ln)
-            parts.append(f"{used['eps']:.3f}".replace("-", "−") + f" {EPS_WORDS[kind]}"
-                         + (" (bent)" if bent.any() else ""))
-            if kind == "tested":
-                kphi = f" (k = {used['k']:.2f}, φ = {used['phi']:.3f})"
-        if lines:
-            handles.append(tuple(lines))
-            labels.append(f"EMT, {name}{kphi}:\nε = " + ", ".join(parts))
-        # (b): the points at their ε, joined to the ε at which ω matches them
-        x, y = np.asarray(table["fabric_eps0"][idx], float), np.asarray(table["q_over_p"][idx], float)
-        xe = np.asarray(table["fabric_eps0_err"][idx], float)
-        cq = axe.errorbar(x, y, xerr=xe, yerr=qp_hw[idx], **mk)
-        cq.lines[0].set_gid(f"dem_qp:{suffix}")
-        xs += list(x - np.nan_to_num(xe)) + list(x + np.nan_to_num(xe))
-        for j, i in enumerate(idx):
-            m = float(table["eps_match"][i])
-            if np.isfinite(m):
-                (lm,) = axe.plot([x[j], m], [y[j], y[j]], color=pst["color"], lw=0.5, alpha=0.6,
-                                 gid=f"match:{suffix}:{j}")
-                xs.append(m)
+        h, lab, x = draw_group(ax, axe, table, key, idx, multi, pp, intervals, st_all[key])
+        handles += h
+        labels += lab
+        xs += x
+    finish(fig, ax, axe, table, gr, pmax, xs, handles, labels)
+    return fig
+
+
+def draw_group(ax, axe, table, key, idx, multi, pp, intervals, s):
+    """One locus key's DEM points and EMT curves in (a) (at the pressures ``pp`` [Pa], its
+    structure ``s``), its q/p points joined to their ω-match in (b).
+
+    Returns
+    -------
+    (legend handles, their labels, the ε (b) draws at)
+    """
+    p_hw, q_hw, qp_hw = intervals
+    packing, suffix = key[0], _suffix(key, multi)
+    pst = style.packing_style(packing)
+    name = key_name(key, multi)
+    mk = dict(ls="none", marker=MARKERS.get(packing, "o"), mfc="white", color=pst["color"], ms=3.2,
+              capsize=1.5, elinewidth=0.6, zorder=3)
+    cont = ax.errorbar(style.kpa(table["p_Pa"][idx]), style.kpa(table["q_Pa"][idx]),
+                       xerr=style.kpa(p_hw[idx]), yerr=style.kpa(q_hw[idx]), **mk)
+    cont.lines[0].set_gid(f"dem:{suffix}")
+    handles, labels = [cont.lines[0]], [f"DEM, {name}"]
+    lines, parts, kphi = emt_curves(ax, pp, s, name, suffix, pst["color"])
+    if lines:
+        handles.append(tuple(lines))
+        labels.append(f"EMT, {name}{kphi}:\nε = " + ", ".join(parts))
+    # (b): the points at their ε, joined to the ε at which ω matches them
+    x, y = np.asarray(table["fabric_eps0"][idx], float), np.asarray(table["q_over_p"][idx], float)
+    xe = np.asarray(table["fabric_eps0_err"][idx], float)
+    cq = axe.errorbar(x, y, xerr=xe, yerr=qp_hw[idx], **mk)
+    cq.lines[0].set_gid(f"dem_qp:{suffix}")
+    xs = list(x - np.nan_to_num(xe)) + list(x + np.nan_to_num(xe))
+    for j, i in enumerate(idx):
+        m = float(table["eps_match"][i])
+        if np.isfinite(m):
+            (lm,) = axe.plot([x[j], m], [y[j], y[j]], color=pst["color"], lw=0.5, alpha=0.6,
+                             gid=f"match:{suffix}:{j}")
+            xs.append(m)
+    return handles, labels, xs
+
+
+def emt_curves(ax, pp, s, name, suffix, color):
+    """The EMT loci of (a) at each ε of :data:`EPS_KINDS` the structure ``s`` has (an EMT failure
+    is said and skipped): (the lines, their ε in words, the tested ε's k and φ in words)."""
+    lines, parts, kphi = [], [], ""
+    for kind, ls in EPS_KINDS:
+        eps = s["eps" if kind == "tested" else f"eps_{kind}"]
+        if not np.isfinite(eps):
+            print(f"fig_dem_vs_emt: no {kind} ε for {name}: that EMT curve skipped", file=sys.stderr)
+            continue
+        try:
+            q, used, bent = emt_locus(pp, eps, s["k"], s["phi"])
+        except Exception as e:  # an EMT domain error must not sink the DEM part of the figure
+            print(f"fig_dem_vs_emt: EMT failed for {name} (ε={eps:.3g}): {e}", file=sys.stderr)
+            continue
+        (ln,) = ax.plot(style.kpa(pp), style.kpa(q), color=color, lw=0.9, ls=ls,
+                        gid=("emt:" if kind == "tested" else f"emt_{kind}:") + suffix)
+        lines.append(ln)
+        parts.append(f"{used['eps']:.3f}".replace("-", "−") + f" {EPS_WORDS[kind]}"
+                     + (" (bent)" if bent.any() else ""))
+        if kind == "tested":
+            kphi = f" (k = {used['k']:.2f}, φ = {used['phi']:.3f})"
+    return lines, parts, kphi
+
+
+def finish(fig, ax, axe, table, gr, pmax, xs, handles, labels):
+    """ω(ε) over (b)'s ε range (that of ``xs``), the axes, the legends and the caption."""
     xs = np.asarray(xs, float)
     xs = xs[np.isfinite(xs)]
     lo, hi = (float(xs.min()), float(xs.max())) if xs.size else EPS_CURVE
     pad = 0.04 * (hi - lo or 0.1)
     lo, hi = max(lo - pad, EPS_CURVE[0] - 0.2), hi + pad
     ee = np.linspace(lo, hi, 120)
-    (lw,) = axe.plot(ee, [omega(e) for e in ee], color="k", lw=0.9, gid="omega", zorder=1)
+    (lw,) = axe.plot(ee, [dem_vs_emt.omega(e) for e in ee], color="k", lw=0.9, gid="omega", zorder=1)
     match_h = axe.plot([], [], color="0.4", lw=0.5)[0]
     ax.set_xlim(0, style.kpa(pmax))
     ax.set_ylim(bottom=0)
@@ -168,7 +191,6 @@ def make_figure(table, n_curve=60):
     ax.set_title(caption_line(table, [i for idx in gr.values() for i in idx]), fontsize=6)
     axe.set_xlim(lo, hi)
     axe.set_xlabel(style.FABRIC_EPS_LABEL + "\nat the start of the triaxial test")
-    from matplotlib.ticker import MaxNLocator
     axe.xaxis.set_major_locator(MaxNLocator(5))
     axe.set_ylabel(style.Q_OVER_P_AXIS)
     for a, letter in zip((ax, axe), "ab"):
@@ -179,7 +201,6 @@ def make_figure(table, n_curve=60):
                                             r"to the $\varepsilon$ at which $\omega$ = the DEM's $q/p$"],
                        fontsize=6, handlelength=2.0)
     style.add_note(fig, CAPTION)
-    return fig
 
 
 #: the caption under the figure: what the points, curves and symbols are
@@ -193,12 +214,10 @@ CAPTION = (r"DEM: $q$ at the onset of the $q_T$ plateau (the paper's yield measu
 
 def load_table(folder):
     """The DEM-vs-EMT table of a tables folder (written by ``make loci``)."""
-    from postprocess.dem_vs_emt import read_csv
-
     path = os.path.join(folder, TABLE)
     if not os.path.exists(path):
         raise MissingInput(f"no table {path} (run `make loci` to write it from the runs)")
-    return read_csv(path)
+    return dem_vs_emt.read_csv(path)
 
 
 def main(argv=None):
@@ -211,8 +230,7 @@ def main(argv=None):
     def build(ns):
         if ns.tables:
             return make_figure(load_table(ns.tables))
-        from postprocess.dem_vs_emt import build as table
-        return make_figure(table(load(ns.loci)))
+        return make_figure(dem_vs_emt.build(load(ns.loci)))
     return run_main("fig_dem_vs_emt", build, ns)
 
 

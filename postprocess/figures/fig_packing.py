@@ -25,7 +25,12 @@ import argparse
 import sys
 
 import numpy as np
+from matplotlib.collections import PatchCollection
+from matplotlib.patches import Circle, Rectangle
+from numpy.polynomial import legendre as L
 
+from postprocess.contract import measures as ms
+from postprocess.contract.h5md import Product
 from postprocess.figures import style
 
 PAPER_EPS = {"aniso": 0.107, "iso": 0.002}
@@ -38,13 +43,6 @@ def draw(path, prefix, bins=12):
 
 def make_figure(path, bins=12):
     """The drawing of the packing product ``path`` (the figure, not saved)."""
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle
-
-    from postprocess.contract import measures as ms
-    from postprocess.contract.h5md import Product
-
     with Product(path) as p:
         c, edges, periodic = p.last_positions()
         _, r = p.particles()
@@ -64,7 +62,7 @@ def make_figure(path, bins=12):
     pc = PatchCollection(patches, cmap="viridis", edgecolor="k", linewidth=0.15)
     pc.set_array(c[cut, 2] / D)
     ax.add_collection(pc)
-    ax.add_patch(plt.Rectangle((lo[0] / D, lo[2] / D), (hi[0] - lo[0]) / D, (hi[2] - lo[2]) / D,
+    ax.add_patch(Rectangle((lo[0] / D, lo[2] / D), (hi[0] - lo[0]) / D, (hi[2] - lo[2]) / D,
                                fill=False, lw=0.6, ls="--" if periodic[0] else "-"))
     ax.set_xlim(lo[0] / D - 0.5, hi[0] / D + 0.5)
     ax.set_ylim(lo[2] / D - 0.5, hi[2] / D + 0.5)
@@ -90,8 +88,6 @@ SERIES_ORDER = 8
 def legendre_density(u, normals, order=SERIES_ORDER):
     """The density of ``|cos θ|`` of ``normals`` as its Legendre series to ``order`` (even terms):
     1 + Σ_l (2l + 1) ⟨P_l(cos θ)⟩ P_l(u), on [0, 1] per unit |cos θ|; and the coefficients."""
-    from numpy.polynomial import legendre as L
-
     n = np.asarray(normals, float).reshape(-1, 3)
     c = n[:, 2] / np.linalg.norm(n, axis=1)
     coef = np.zeros(order + 1)
@@ -112,8 +108,6 @@ def normals_panel(bx, nrm, case="user", bins=12):
     """The contact-normal panel: the measured density of |cos θ| (gid ``density``), a(θ) at the
     measured ε (``a_theta:measured``) and at Table I's (``a_theta:paper``), the normals' own
     Legendre series (``series``) and the isotropic density 1 (``isotropic``); returns the caption."""
-    from postprocess.contract import measures as ms
-
     A = ms.fabric_tensor(nrm)
     eps = float(ms.fabric_eps(A))
     cen, dens = ms.normal_histogram(nrm, bins=bins)

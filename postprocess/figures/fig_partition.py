@@ -24,11 +24,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from postprocess.contract import schema
+from postprocess.contract.units import from_kPa
+from postprocess.loci import read_csv_table, write_csv_table
 from postprocess.yieldpoint.plateau import PlateauNotReached, detect_plateau
 from postprocess.runs import find_triaxial, load_triaxial, select
 
 from postprocess.figures import style
 from postprocess.figures.cli import MissingInput, parser, run_main
+from postprocess.figures.fig8 import CONTACT_LAWS
 
 #: (series attribute, label, colour)
 SERIES = (("q_over_p", style.Q_OVER_P_LABEL, "k"),
@@ -87,9 +91,6 @@ class Curve:
 
 def write_table(curves, path):
     """Write the curves (Curves or TriaxialCurves) to ``path`` whole, one row per record."""
-    from postprocess.contract import schema
-    from postprocess.loci import write_csv_table
-
     cols = {c.name: [] for c in schema.PARTITION_CURVES}
     for c in map(Curve.of, curves):
         n = len(c.eps_q)
@@ -105,9 +106,6 @@ def write_table(curves, path):
 
 def read_table(path):
     """The Curves of a table written by :func:`write_table`, in file order."""
-    from postprocess.contract import schema
-    from postprocess.loci import read_csv_table
-
     if not os.path.exists(path):
         raise MissingInput(f"no table {path} (run `make loci` to write it from the runs)")
     t = read_csv_table(path, schema.PARTITION_CURVES)
@@ -206,7 +204,6 @@ def select_runs(packing, P_pa, products=None, root="runs", loaded=None):
 def paper_curves(loaded):
     """The Curves Figs. 5–7 draw (their packing at their pressure and at the compared one) of
     ``loaded``, of the default preparation where runs of several exist: what the table holds."""
-    from postprocess.contract.units import from_kPa
     out = []
     for pk, P in sorted(set(PAPER_FIGURES.values())):
         for PP in (P, COMPARE_P_KPA.get(P)):
@@ -237,7 +234,6 @@ def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     """The partition figure of a packing at P [kPa] from ``products`` (default: every triaxial
     product under ``root``; ``loaded``: Curves of a table instead), on the axes shared by
     Figs. 5–7, with the other pressure dashed."""
-    from postprocess.contract.units import from_kPa
     if loaded is None:
         loaded = [load_triaxial(p) for p in (list(products) if products else find_triaxial(root))]
     paper = (packing, float(P_kpa)) in PAPER_FIGURES.values()
@@ -251,7 +247,6 @@ def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     shared = list(curves) + list(compare)
     for pk, P in PAPER_FIGURES.values():
         shared += select_runs(pk, from_kPa(P), loaded=loaded)
-    from postprocess.figures.fig8 import CONTACT_LAWS
     runs = ", ".join(sorted({f"N = {c.N}" for c in curves})) + f", {len(curves)} seed{'s' if len(curves) > 1 else ''}, " \
         + ", ".join(sorted({CONTACT_LAWS.get(c.model, c.model) for c in curves}))
     return make_figure(curves, title=f"{style.packing_style(packing)['label']}, P = {P_kpa:g} kPa\n{runs}",

@@ -19,6 +19,7 @@ import numpy as np
 
 from postprocess.yieldpoint import elastic as EL
 from postprocess.yieldpoint import peak as PK
+from postprocess.yieldpoint.plateau import FIXED_STRAIN, PlateauNotReached, strain_yield
 from postprocess.contract import units
 from postprocess.contract.h5md import Product
 from postprocess.runs import load_triaxial
@@ -75,7 +76,6 @@ def make_figure(path):
 def fixed_strain_text(path):
     """The fixed-strain yield measure of a product's records in words (``""`` if the record
     ends before it): q/p at ε_q = 0.03 (:func:`postprocess.yieldpoint.plateau.strain_yield`, docs/loci.md)."""
-    from postprocess.yieldpoint.plateau import FIXED_STRAIN, PlateauNotReached, strain_yield
     try:
         c = load_triaxial(path)
         y = strain_yield(c.eps_q, c.q, c.p)

@@ -18,6 +18,7 @@ import os
 import sys
 
 import numpy as np
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from postprocess import mobilisation as MOB
 from postprocess.figures import style
@@ -39,6 +40,15 @@ def make_figure(rows):
     if not rows:
         raise MissingInput("empty sliding table")
     fig, (ax, axm) = style.figure(width=style.DOUBLE_WIDTH, aspect=0.4, ncols=2)
+    h_left, h_right = draw_paths(ax, axm, rows)
+    draw_ends_and_emt(ax, axm, rows, h_left, h_right)
+    finish(fig, ax, axm, h_left, h_right)
+    return fig
+
+
+def draw_paths(ax, axm, rows):
+    """The recorded confinement paths (sliding fraction left, mobilisation right) and their
+    legend entries; returns the entries ``(left, right)``."""
     paths = {}
     for r in rows:
         if r["source"] == "confinement":
@@ -67,6 +77,12 @@ def make_figure(rows):
     mob_how = how[ramps[-1]] if ramps else how[0]
     h_right.append(axm.plot([], [], "-", color="0.35", lw=1.4, label=f"mean m, {mob_how}")[0])
     h_right.append(axm.plot([], [], "--", color="0.35", lw=1.4, label=f"fraction of contacts with m ≥ 0.9, {mob_how}")[0])
+    return h_left, h_right
+
+
+def draw_ends_and_emt(ax, axm, rows, h_left, h_right):
+    """The ends of the triaxial products' confinements (markers) and the EMT's levels (dotted),
+    their legend entries appended to ``h_left`` and ``h_right``."""
     emt_l, emt_m, emt_txt, emt_mtxt = [], [], [], []
     ps = style.kpa([r["p_Pa"] for r in rows if r["source"] != "emt"])
     p_span = [float(np.min(ps)), float(np.max(ps))]
@@ -93,7 +109,10 @@ def make_figure(rows):
                               label="EMT at each packing's ε: " + ", ".join(emt_txt) + " (p₁ = ∞)")[0])
         h_right.append(axm.plot([], [], ":", color="0.35", lw=0.8,
                                 label="EMT mean m: " + ", ".join(emt_mtxt))[0])
-    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
+
+def finish(fig, ax, axm, h_left, h_right):
+    """Log p axes, limits, labels, titles, the legends (``h_left``, ``h_right``) and the note."""
     for a in (ax, axm):
         a.set_xscale("log")
         a.set_xlabel(style.P_LABEL)
@@ -116,7 +135,6 @@ def make_figure(rows):
                         r"consolidation at the packings' ε (the same at every p; its first-sliding pressure "
                         r"$p_1$ is ∞ below ε* = 0.371, docs/emt.md §4). Blue: anisotropic, red: isotropic.",
                    fontsize=6)
-    return fig
 
 
 def main(argv=None):

@@ -15,10 +15,15 @@ deviator), ``p`` = −tr σ/3; stresses are plotted in kPa (SI inside files).
 from __future__ import annotations
 
 import os
+import re
 
 import matplotlib
+import numpy as np
+from matplotlib.collections import LineCollection, PathCollection
+from matplotlib.transforms import Bbox
 
 from postprocess.contract.atomic import atomic_write
+from postprocess.contract.units import kPa
 
 # Agg before pyplot is imported anywhere: no display on the lab machines, and the
 # raster output must not depend on a GUI backend.
@@ -109,6 +114,13 @@ def apply(extra=None):
         matplotlib.rcParams.update(extra)
 
 
+def pyplot():
+    """``matplotlib.pyplot``, imported at the first figure drawn: 1.2 s that a figure module
+    imported to write or read its table (``make paper-tables``), which draws nothing, must not pay."""
+    import matplotlib.pyplot as plt
+    return plt
+
+
 def figure(width=COLUMN_WIDTH, aspect=ASPECT, nrows=1, ncols=1, **kw):
     """New figure with the house style applied, ``width`` [in], height = width × aspect.
 
@@ -117,10 +129,8 @@ def figure(width=COLUMN_WIDTH, aspect=ASPECT, nrows=1, ncols=1, **kw):
     (matplotlib.figure.Figure, Axes or ndarray of Axes)
     """
     apply()
-    import matplotlib.pyplot as plt
-
     kw.setdefault("squeeze", True)
-    return plt.subplots(nrows, ncols, figsize=(width, width * aspect), **kw)
+    return pyplot().subplots(nrows, ncols, figsize=(width, width * aspect), **kw)
 
 
 def stacked(heights, gaps, width=2.75, left=0.55, right=0.1, top=0.4, bottom=0.45, sharex=False):
@@ -128,11 +138,9 @@ def stacked(heights, gaps, width=2.75, left=0.55, right=0.1, top=0.4, bottom=0.4
     for a legend or a title under a panel), the column ``width`` with its ``left`` margin for
     the y labels. With ``sharex`` the panels share the x axis and only the lowest shows its
     tick labels. Returns ``(fig, [axes])``."""
-    import matplotlib.pyplot as plt
-
     apply()
     h_all = top + sum(heights) + sum(gaps) + bottom
-    fig = plt.figure(figsize=(left + width + right, h_all))
+    fig = pyplot().figure(figsize=(left + width + right, h_all))
     w_all = fig.get_figwidth()
     axes, y = [], h_all - top
     for i, h in enumerate(heights):
@@ -182,18 +190,12 @@ def save(fig, prefix, formats=("pdf", "png"), close=False):
                      suffix="." + ext)
         written.append(final)
     if close:
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
+        pyplot().close(fig)
     return written
 
 
 def kpa(values_pa):
     """Pa → kPa for plotting (through :mod:`postprocess.contract.units`)."""
-    import numpy as np
-
-    from postprocess.contract.units import kPa
-
     return kPa(np.asarray(values_pa, dtype=float))
 
 
@@ -228,9 +230,6 @@ def label_points(ax, x, y, texts, fontsize=6, marker_px=4.0):
     (list of matplotlib.text.Annotation, int)
         The labels placed, and how many were left out.
     """
-    import numpy as np
-    from matplotlib.transforms import Bbox
-
     fig = ax.figure
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
@@ -267,8 +266,6 @@ INSIDE_LOCS = ("upper left", "upper right", "lower right", "lower left", "upper 
 
 def _densify(xy, step):
     """Points along the polyline ``xy`` [display px] at most ``step`` px apart (NaN breaks it)."""
-    import numpy as np
-
     out = [xy]
     a, b = xy[:-1], xy[1:]
     ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
@@ -284,9 +281,6 @@ def drawn_points(ax, step=1.5):
     """Display coordinates [px] of what ``ax`` draws, inside its box: every visible line's
     vertices and the points along its segments (``step`` px apart), markers, error-bar
     segments and scatter points."""
-    import numpy as np
-    from matplotlib.collections import LineCollection, PathCollection
-
     pts = []
     for ln in ax.get_lines():
         xy = np.asarray(ln.get_xydata(), float).reshape(-1, 2)
@@ -359,16 +353,12 @@ def legend_below(fig, axes, handles, labels, gap=0.02, **kw):
 
 def _shown_len(token):
     """About how many characters ``token`` shows once its mathtext is set."""
-    import re
-
     t = re.sub(r"\\[a-zA-Z]+", "x", token.replace("$", ""))
     return len(re.sub(r"[{}_^]", "", t))
 
 
 def wrap_math(text, chars):
     """``text`` broken into lines of at most ``chars`` shown characters, never inside ``$…$``."""
-    import re
-
     lines = []
     for para in text.split("\n"):
         tokens = re.findall(r"(?:\$[^$]*\$|[^\s$])+", para)
