@@ -35,6 +35,7 @@ import argparse
 import hashlib
 import os
 import sys
+import tempfile
 from dataclasses import dataclass
 
 from postprocess.contract import units
@@ -228,8 +229,6 @@ def check_root(root):
         Naming ``RUNS``: empty, not a folder, or not writable (a read-only file system, no
         permission), before any work.
     """
-    import tempfile
-    from yade_scripts.core.errors import ParameterError
     if not str(root).strip():
         raise ParameterError(f"RUNS is empty: it is the output root of every run product; allowed: a folder you "
                              f"can write (default {DEFAULT_ROOT})")

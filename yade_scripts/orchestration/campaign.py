@@ -37,6 +37,10 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from postprocess.contract.h5md import Product
+from postprocess.runs import load_triaxial
 from yade_scripts.core import layout, preparations
 from yade_scripts.scene import params as PRM
 from yade_scripts.orchestration import table as T
@@ -363,7 +367,6 @@ def failure(node):
 
 def yield_point(path):
     """``(reached, q/p, its standard error)`` from a finished triaxial product's summary."""
-    from postprocess.contract.h5md import Product
     with Product(path) as pr:
         s = pr.summary
     if "yield_q_over_p" not in s:
@@ -374,15 +377,13 @@ def yield_point(path):
 def live_progress(part):
     """``(ε_q, q/p)`` at the last record of a ``.part`` file being written, or None.
 
-    Needs ``HDF5_USE_FILE_LOCKING=FALSE`` in the environment before h5py is imported
-    (the writer holds the file open); :func:`main` sets it.
+    Needs ``HDF5_USE_FILE_LOCKING=FALSE`` in the environment when the file is opened (the
+    writer holds it open; HDF5 reads the variable at each open); :func:`main` sets it.
     """
-    from postprocess.runs import load_triaxial
     try:
         c = load_triaxial(part, require_kind=False)
     except Exception:  # noqa: BLE001 - a file in its first second has no records yet
         return None
-    import numpy as np
     eq, q, p = (np.atleast_1d(v) for v in (c.eps_q, c.q, c.p))  # one record reads as scalars
     if eq.size == 0:
         return None

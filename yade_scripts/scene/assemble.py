@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from yade_scripts.scene import models
-from yade_scripts.scene.boundary import Walls, wall_faces
+from postprocess.contract.h5md import Product
+from yade_scripts.core.yadeenv import import_yade
+from yade_scripts.scene import models, observe
+from yade_scripts.scene.boundary import PeriodicCell, Walls, wall_faces
 
 
 def load_packing(path):
@@ -24,7 +26,6 @@ def load_packing(path):
         ``centres`` (N, 3) [m], ``radius`` (N,) [m], ``edges`` (3, 2) [m], ``periodic``
         (3,) bool, ``parameters`` (dict), ``summary`` (dict).
     """
-    from postprocess.contract.h5md import Product
     with Product(path) as p:
         pos, edges, periodic = p.last_positions()
         _, rad = p.particles()
@@ -60,7 +61,7 @@ def engines(model=models.DEFAULT, gravity=None, damping=0.2, timestepper=True, d
     beta : float
         Contact viscous damping ratio (:meth:`yade_scripts.scene.models.ContactModel.functors`).
     """
-    yade = _yade()
+    yade = import_yade()
     coll, loop = models.get(model, "model").functors(beta=beta)
     out = [yade.ForceResetter(), coll, loop]
     if timestepper:
@@ -105,8 +106,8 @@ def build(packing, model=models.DEFAULT, O=None, wall_thickness=None, top_gap=0.
         ``O``, ``sphere_ids`` (N,), ``wall_ids`` (3, 2) [axis, side], ``faces`` (3, 2) [m],
         ``packing`` (the dict used).
     """
-    yade = _yade()
-    from yade import utils
+    yade = import_yade()
+    utils = yade.utils
     pk = load_packing(packing) if isinstance(packing, str) else dict(packing)
     c = np.asarray(pk["centres"], float)
     r = np.asarray(pk["radius"], float)
@@ -121,7 +122,6 @@ def build(packing, model=models.DEFAULT, O=None, wall_thickness=None, top_gap=0.
     O.reset()
     glass, wallmat = models.add_materials(O, model, material)
     if boundary == "periodic":
-        from yade_scripts.scene.boundary import PeriodicCell
         edges = np.asarray(pk["edges"], float)
         PeriodicCell.add(O, edges)
         c = c - edges[:, 0]
@@ -169,8 +169,7 @@ def contact_arrays(O=None):
         (side 0 = lo face), ``wall_normals`` (K, 3) unit sphere → wall, ``wall_fn``,
         ``wall_fs`` (K, 3) [N] force on the sphere, ``faces`` (3, 2) [m].
     """
-    yade = _yade()
-    from yade_scripts.scene import observe
+    yade = import_yade()
     O = yade.O if O is None else O
     walls = Walls.detect(O)
     spheres = observe.Spheres(O)
@@ -190,7 +189,3 @@ def contact_arrays(O=None):
                 wall_fn=np.asarray(wall["fn"], float).reshape(-1, 3),
                 wall_fs=np.asarray(wall["fs"], float).reshape(-1, 3), faces=walls.faces(O))
 
-
-def _yade():
-    from yade_scripts.core.yadeenv import import_yade
-    return import_yade()

@@ -22,6 +22,7 @@ import json
 
 import numpy as np
 
+from yade_scripts.core.yadeenv import import_yade
 from yade_scripts.scene import observe
 
 #: label of the wall controller (TriaxialStressController) in the scene's engines
@@ -86,7 +87,7 @@ class Walls:
     @classmethod
     def add(cls, O, faces, thickness, material):
         """Append six walls with inner faces ``faces`` (3, 2) [m] to the scene; return them."""
-        from yade import utils
+        utils = import_yade().utils
         # aabbWalls: boxes outside the given extrema, in the order xmin, xmax, ymin, ymax, zmin, zmax
         boxes = utils.aabbWalls([tuple(faces[:, 0]), tuple(faces[:, 1])], thickness=thickness,
                                 material=material)
@@ -132,7 +133,6 @@ class Walls:
 
         ``internalCompaction=False``: the walls move, the particles do not grow.
         """
-        from yade_scripts.core.yadeenv import import_yade
         i = self.ids
         # TSC's names for the walls (x: left/right, y: bottom/top, z: back/front), whatever the gravity axis
         return import_yade().TriaxialStressController(
@@ -357,7 +357,6 @@ class PeriodicCell:
     # -- the servo ---------------------------------------------------------------------------
     def controller(self):
         """The cell servo's engine (a PyRunner, label ``lab_cell``) for the engine list."""
-        from yade_scripts.core.yadeenv import import_yade
         self._activate()
         return import_yade().PyRunner(command=CELL_COMMAND, iterPeriod=int(self.servo_every),
                                       label=CELL_LABEL)
@@ -390,7 +389,7 @@ class PeriodicCell:
 
     def servo(self, O):
         """One servo update (:func:`cell_servo`): set ``O.cell.velGrad`` from the goals."""
-        from yade import Matrix3
+        Matrix3 = import_yade().Matrix3
         c = self.conf
         sig = self.stress(O)
         it = int(O.iter)
@@ -423,8 +422,7 @@ class PeriodicCell:
         """Cap of a stress axis' strain rate [1/s]: the inertial number ``max_inertial`` at
         the stress ``|goal|`` (at least 1 kPa), ``I sqrt(|goal|/ρ)/d``."""
         if self._scale is None:
-            from yade_scripts.scene.observe import Spheres
-            s = Spheres(O)
+            s = observe.Spheres(O)
             self._scale = (2.0 * float(s.radius.mean()), float(np.sum(s.mass) / s.volume))
         d, rho = self._scale
         return self.max_inertial * float(np.sqrt(max(abs(goal), 1e3) / rho)) / d
@@ -445,8 +443,7 @@ class PeriodicCell:
         per step (the servo's and the stage's share it)."""
         it = int(O.iter)
         if self._sig is None or self._sig[0] != it:
-            from yade import utils
-            s = utils.getStress()
+            s = import_yade().utils.getStress()
             self._sig = (it, np.array([[s[i, j] for j in range(3)] for i in range(3)]))
         return self._sig[1]
 
@@ -459,7 +456,6 @@ class PeriodicCell:
 def cell_servo():
     """Called by the cell's PyRunner in YADE's thread."""
     global _CELL
-    from yade_scripts.core.yadeenv import import_yade
     O = import_yade().O
     if _CELL is None:
         _CELL = PeriodicCell.detect(O)

@@ -26,6 +26,7 @@ import numpy as np
 from postprocess.contract import conventions as C
 from postprocess.contract import contacts, measures
 from postprocess.contract.partition import partition
+from yade_scripts.core.yadeenv import import_yade
 
 #: |F_t| ≥ (1 − SLIDE_TOL) μ F_n counts as sliding (schema: sliding_fraction)
 SLIDE_TOL = 1e-6
@@ -203,7 +204,7 @@ class Spheres:
         doubles as :meth:`positions_by_body`, at a tenth of its cost."""
         if not self._dense:
             return self.positions_by_body()
-        from yade import _utils
+        _utils = import_yade()._utils     # YADE's C++ helpers (utils wraps them)
         xyz = [_utils.coordsAndDisplacements(a)[0] for a in range(3)]
         if len(xyz[0]) != self._n_bodies:   # bodies added since: the id map is stale
             raise RuntimeError(f"the scene has {len(xyz[0])} bodies, {self._n_bodies} when its spheres "
@@ -294,8 +295,7 @@ def state(O, walls, spheres, L0, mu, with_contacts=True):
     with_contacts : bool
         False skips the contact extraction (cheap monitoring: wall stress, strain, φ).
     """
-    from yade import utils
-
+    utils = import_yade().utils
     faces = walls.faces(O)
     F = walls.forces(O)
     pos = spheres.positions()

@@ -478,8 +478,7 @@ def main(argv=None):
     try:
         validate_make(a.P_kPa, a.N, a.packing, a.seed, a.model, a.I, a.preparation, a.consolidation)
         if a.runs is not None:
-            from yade_scripts.core.layout import check_root
-            check_root(a.runs)
+            layout.check_root(a.runs)
     except ParameterError as e:
         print(f"make: bad parameter: {e}", file=sys.stderr)
         return 2

@@ -21,6 +21,10 @@ import glob
 import hashlib
 import os
 
+import numpy as np
+
+from postprocess.contract.h5md import Product
+
 #: the folder holding ``yade_scripts/`` and ``postprocess/``
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 #: what a differing identity entry means, for the messages
@@ -74,7 +78,6 @@ def product_h5(path):
 
 def _parameters_and_summary(path):
     """``(/parameters, /summary)`` of a product, or None if it is no readable product."""
-    from postprocess.contract.h5md import Product
     try:
         with Product(path) as p:
             return p.parameters, p.summary
@@ -126,7 +129,6 @@ def upstream_resumed(input_path):
     if got is None:
         return ""
     prm, s = got
-    import numpy as np
     steps = [int(x) for x in np.atleast_1d(s.get("resumed_at_steps", []))]
     said = [f"{prm.get('kind', 'input')} {h5} resumed at steps {steps}"] if steps else []
     up = s.get("upstream_resumed", "")
@@ -140,7 +142,6 @@ def input_parameters(path, extra=()):
     h5 = product_h5(path)
     if not os.path.exists(h5):
         return {}
-    from postprocess.contract.h5md import Product
     with Product(h5) as p:
         prm = p.parameters
     return {k: prm[k] for k in CARRIED_PARAMETERS + tuple(extra) if k in prm}

@@ -67,13 +67,17 @@ from dataclasses import dataclass
 import numpy as np
 
 
+from postprocess.contract import measures as ms
 from yade_scripts.core import layout
+from yade_scripts.core.yadeenv import import_yade, yade_version
 from yade_scripts.packing import check as packing_check
+from yade_scripts.scene import assemble as scene
 from yade_scripts.scene import models
+from yade_scripts.scene.assemble import contact_arrays
 from yade_scripts.scene.boundary import Walls
 from yade_scripts.scene.params import ParameterError, validate_parameter
 from yade_scripts.stages import states
-from yade_scripts.stages.skeleton import Instability, Phase, RunControl, Stage, exit_status
+from yade_scripts.stages.skeleton import Instability, Phase, RunControl, Stage, exit_status, save_atomic
 
 UB_TOL = 1e-2      # equilibrium criteria (module docstring; measured in docs/packings.md, "Settling")
 KE_TOL = 1e-4
@@ -204,10 +208,7 @@ def max_overlap(a):
 
 def observe_state(O, gravity=None):
     """Settling observables of the current state (schema names) and the contact arrays."""
-    from yade import utils
-
-    from postprocess.contract import measures as ms
-    from yade_scripts.scene.assemble import contact_arrays
+    utils = import_yade().utils
     a = contact_arrays(O)
     n = len(a["radius"])
     faces = a["faces"]
@@ -279,8 +280,6 @@ class SettleStage(Stage):
         return self.cfg.packing
 
     def load(self, O):
-        from yade_scripts.scene import assemble as scene
-        from yade_scripts.core.yadeenv import yade_version
         cfg = self.cfg
         s = scene.build(cfg.packing, model=cfg.model, gravity=(0.0, 0.0, -cfg.g), damping=cfg.damping,
                         dt_safety=cfg.dt_safety)
@@ -379,7 +378,6 @@ class SettleStage(Stage):
             raise Instability(f"no equilibrium within max_steps={self.cfg.max_steps} steps (unbalanced force "
                               f"{self.obs['unbalanced_force']:.3g}, tolerance {self.cfg.ub_tol:g})")
         O, obs, a, m = self.O, self.obs, self.arrays, self.meta
-        from postprocess.contract import measures as ms
         faces = np.asarray(m["faces"])
         disp = np.linalg.norm(a["positions"] - np.asarray(m["pos0"]), axis=1)
         n = len(a["positions"])
@@ -399,7 +397,6 @@ class SettleStage(Stage):
                     rattler_fraction=float(ms.rattlers(a["pairs"], n).mean()))
 
     def finish(self, summary):
-        from yade_scripts.stages.skeleton import save_atomic
         O, w = self.O, self.writer
         if O.iter > 0:  # (no gravity step: the step-0 record is the final state)
             w.append("position", O.iter, O.time, self.arrays["positions"], group="particles")

@@ -41,8 +41,12 @@ from dataclasses import asdict, dataclass
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from postprocess.contract.atomic import DiskSpaceError, check_free_space  # noqa: E402
+from postprocess.contract.h5md import FileBusyError  # noqa: E402
+from postprocess.contract.writer import RunWriter, WriteError  # noqa: E402
 from yade_scripts.core.errors import ParameterError  # noqa: E402
 from yade_scripts.core.verbosity import verbose  # noqa: E402
+from yade_scripts.core.yadeenv import import_yade  # noqa: E402
 from yade_scripts.stages import signals  # noqa: E402
 # re-exported: the stages import them from here
 from yade_scripts.stages.provenance import (CARRIED_PARAMETERS, WHAT_CHANGED, code_version,  # noqa: E402,F401
@@ -351,7 +355,6 @@ class Stage:
     def _run(self):
         if signals.pending():
             raise Interrupted(signals.pending())   # nothing done yet: nothing to resume
-        from yade_scripts.core.yadeenv import import_yade
         O = self.O = import_yade().O
         wall0 = time.time()
         ident = self.identity()
@@ -409,7 +412,6 @@ class Stage:
             os.remove(self.ckpt)
 
     def _fresh(self, O, ident):
-        from postprocess.contract.writer import RunWriter
         prm = self.load(O)
         prm.update(ident, input_file=input_file_entry(self.input_path(), self.out))
         self.meta.setdefault("iter0", int(O.iter))
@@ -426,7 +428,6 @@ class Stage:
         """
         if not (os.path.exists(self.ckpt) and os.path.exists(self.out + ".part")):
             return False
-        from postprocess.contract.writer import RunWriter
         try:
             O.load(self.ckpt)
             old = tag_json(O, TAG_IDENTITY) or {}
@@ -467,7 +468,7 @@ def _fmt_time(s):
 def install_hook(O, every):
     """Put the stage's PyRunner (calling :func:`hook` every ``every`` steps) before the integrator,
     or re-arm the one a loaded checkpoint has."""
-    from yade import PyRunner  # noqa: import here: YADE is imported by the caller
+    PyRunner = import_yade().PyRunner    # the caller has the scene: YADE is imported already
     for e in O.engines:
         if getattr(e, "label", "") == HOOK_LABEL:
             e.iterPeriod = int(every)
@@ -507,7 +508,6 @@ def save_atomic(O, path):
     checkpoint's size or :data:`CHECKPOINT_BYTES_PER_BODY` per body): YADE's ``O.save`` on a
     full disk retries its write forever instead of failing.
     """
-    from postprocess.contract.atomic import check_free_space
     if not path.endswith(".yade.gz"):
         raise ValueError(f"checkpoint {path!r} must end in .yade.gz (YADE picks the format from it)")
     tmp = path[: -len(".yade.gz")] + f".tmp{os.getpid()}.yade.gz"
@@ -539,9 +539,6 @@ def exit_status(name, run):
     2 bad parameter, 3 unstable (diagnosis printed), 4 the files (a full disk, a file another
     process holds), 130 interrupted by SIGINT or SIGTERM (checkpointed if it could be, whenever the
     signal arrived: :mod:`yade_scripts.stages.signals`)."""
-    from postprocess.contract.atomic import DiskSpaceError
-    from postprocess.contract.h5md import FileBusyError
-    from postprocess.contract.writer import WriteError
     try:
         with signals.whole_life():
             run()

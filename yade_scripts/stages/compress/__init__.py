@@ -78,9 +78,9 @@ from yade_scripts.stages.compress.compaction import Compact, Relax
 from yade_scripts.stages.compress.config import CompressConfig
 from yade_scripts.stages.compress.handover import Fade, Hold, Load
 from yade_scripts.stages.compress.report import report_line
-from yade_scripts.stages.compress.stage import CompressStage, checkpoint_paths, run_compress, settled_gravity
+from yade_scripts.stages.compress.stage import CompressStage, run_compress, settled_gravity
 from yade_scripts.stages.skeleton import (CARRIED_PARAMETERS, Instability, Interrupted, Phase, RunControl,  # noqa: F401
                                           Stage, at_first_tick, exit_status, input_checkpoint, input_parameters)
 
-__all__ = ["Compact", "CompressConfig", "CompressStage", "Fade", "Hold", "Load", "Relax", "checkpoint_paths",
-           "input_checkpoint", "main", "report_line", "run_compress", "settled_gravity"]
+__all__ = ["Compact", "CompressConfig", "CompressStage", "Fade", "Hold", "Load", "Relax", "input_checkpoint", "main",
+           "report_line", "run_compress", "settled_gravity"]

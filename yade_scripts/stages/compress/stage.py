@@ -305,11 +305,6 @@ def settled_gravity(O):
     return 0.0
 
 
-def checkpoint_paths(out):
-    """The product's checkpoint for the next stage, and the stage's own resume checkpoint."""
-    return input_checkpoint(out), out + ".ckpt.yade.gz"
-
-
 def run_compress(settled, out, model=models.DEFAULT, validate=True, quiet=False, checkpoint_seconds=180.0,
                  progress_seconds=10.0, **kw):
     """Run the compression stage; return the product path.
