@@ -19,7 +19,7 @@ with the paper's glass (G = 17 GPa, ν = 0.2, μ = 0.2: the DEM's material too,
 
 ω and χ depend on ε, μ, ν (and χ on p/p₁) but not on k, φ or p (docs/emt.md §5): the measured
 k and φ are passed to the theory and recorded, and move nothing but the stresses' scale.
-The DEM's q/p is the seed mean at the q_T plateau onset. Columns: :data:`postprocess.contract.schema.DEM_VS_EMT`.
+The DEM's q/p is the seed mean at the q_T plateau onset. Columns: :data:`postprocess.contract.tables.DEM_VS_EMT`.
 
     python -m postprocess.dem_vs_emt [--loci results/loci.h5] [--out results/dem_vs_emt.csv]
 """
@@ -33,18 +33,19 @@ import numpy as np
 from scipy.optimize import brentq
 
 import emt
-from postprocess.contract import schema
+from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
-from postprocess.loci import DEFAULT_OUT, POINT_KEYS, read_csv_table, read_hdf5, table_columns, write_csv_table
+from postprocess.loci import DEFAULT_OUT, POINT_KEYS, table_columns
+from postprocess.loci_io import read_csv_table, read_hdf5, write_csv_table
 from postprocess.table1 import PAPER
 
 #: first-sliding pressure of the paper's Figs. 1–3 reading [Pa] (docs/emt.md §4)
 P1_IMPOSED = 1e6
 #: the key columns of a locus (as the fits), then the pressure
-KEYS = tuple(c.name for c in schema.LOCI_FITS[:[c.name for c in schema.LOCI_FITS].index("fit")])
+KEYS = tuple(c.name for c in TBL.LOCI_FITS[:[c.name for c in TBL.LOCI_FITS].index("fit")])
 #: columns copied from the loci points table
-FROM_POINTS = schema.DEM_VS_EMT_FROM_POINTS
+FROM_POINTS = TBL.DEM_VS_EMT_FROM_POINTS
 
 
 def settled_eps(path):
@@ -139,7 +140,7 @@ def build(tables, states=None):
     Returns
     -------
     dict
-        ``{column: array}`` in :data:`postprocess.contract.schema.DEM_VS_EMT` order, one row per point.
+        ``{column: array}`` in :data:`postprocess.contract.tables.DEM_VS_EMT` order, one row per point.
     """
 
     runs, pts = tables["runs"], tables["points"]
@@ -167,7 +168,7 @@ def build(tables, states=None):
         row["eps_match"] = eps_of_omega(qp)
         row["eps_match_lo"], row["eps_match_hi"] = eps_of_omega(qp - hw), eps_of_omega(qp + hw)
         rows.append(row)
-    return table_columns(rows, schema.DEM_VS_EMT)
+    return table_columns(rows, TBL.DEM_VS_EMT)
 
 
 def _norm(v):
@@ -179,13 +180,13 @@ def _norm(v):
 
 
 def write_csv(cols, path):
-    """Write the table whole (:func:`postprocess.loci.write_csv_table`)."""
+    """Write the table whole (:func:`postprocess.loci_io.write_csv_table`)."""
 
-    return write_csv_table(cols, schema.DEM_VS_EMT, path)
+    return write_csv_table(cols, TBL.DEM_VS_EMT, path)
 
 
 def read_csv(path):
-    return read_csv_table(path, schema.DEM_VS_EMT)
+    return read_csv_table(path, TBL.DEM_VS_EMT)
 
 
 def format_table(cols):

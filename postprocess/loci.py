@@ -14,7 +14,7 @@ With the paper's q = (σ_1 − σ_3)/2 in triaxial compression, Mohr–Coulomb
 ``(σ_1 − σ_3)/2 = ((σ_1 + σ_3)/2) sin φ`` reads ``q = M p`` with
 ``M = 3 sin φ / (3 − sin φ)``, i.e. ``sin φ = 3M / (3 + M)``.
 
-The table layout (columns, units) is :data:`postprocess.contract.schema.LOCI_TABLES`; SI inside
+The table layout (columns, units) is :data:`postprocess.contract.tables.LOCI_TABLES`; SI inside
 the files, kPa only in the printed table.
 
 Usage::
@@ -24,9 +24,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import csv
-import datetime as _dt
-import json
 import os
 import sys
 
@@ -35,11 +32,12 @@ import numpy as np
 from postprocess import locus_stats as LS
 from postprocess.yieldpoint import peak as PK
 from postprocess.contract import schema
-from postprocess.contract.atomic import atomic_write
+from postprocess.contract import tables as TBL
 from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHODS, PlateauNotReached, detect_plateau, peak_yield,
                       sliding_yield, strain_yield)
 from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, find_triaxial, load_triaxial
 from postprocess.contract.units import kPa
+from postprocess.loci_io import write_csv, write_hdf5
 
 DEFAULT_OUT = os.path.join("results", "loci")
 DEFAULT_SLIDING = 0.1
@@ -91,7 +89,7 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
     A run whose q_T never becomes constant gets ``status = "not_reached"`` with the
     partial estimate (onset guess, p and q there) and the reason.
     """
-    row = _blank(schema.LOCI_RUNS)
+    row = _blank(TBL.LOCI_RUNS)
     prm = curves.parameters
     row.update(_sweep_values(prm))
     row["seed"] = int(prm.get("seed", -1))
@@ -184,7 +182,7 @@ def aggregate(rows):
     points = []
     for key in sorted(groups, key=lambda k: (k[:1] + k[2:], k[1])):   # P last
         g = groups[key]
-        pt = _blank(schema.LOCI_POINTS)
+        pt = _blank(TBL.LOCI_POINTS)
         pt.update(dict(zip(POINT_KEYS, key)))
         n = len(g)
         pt["n_seeds"] = n
@@ -300,7 +298,7 @@ def fit_points(points, rows=None):
         groups.setdefault(tuple(pt[k] for k in FIT_KEYS), []).append(i)
     fits, curvature = [], []
     z = LS.normal_quantile()
-    fit_cols = {c.name for c in schema.LOCI_FITS}
+    fit_cols = {c.name for c in TBL.LOCI_FITS}
     for key in sorted(groups, key=str):
         # a point whose interval is not finite and positive (cannot happen for an ok run) is not fitted
         idx = [i for i in groups[key] if np.isfinite(points[i]["q_ci95_Pa"]) and points[i]["q_ci95_Pa"] > 0
@@ -315,15 +313,15 @@ def fit_points(points, rows=None):
             f = f3[name]
             for j, i in enumerate(idx):
                 points[i]["resid_" + name + "_Pa"] = float(f["residuals"][j])
-            row = _blank(schema.LOCI_FITS)
+            row = _blank(TBL.LOCI_FITS)
             row.update(dict(zip(FIT_KEYS, key)))
             row.update({k: v for k, v in f.items() if k in fit_cols and k not in FIT_KEYS})
             row["phi_deg"] = friction_angle_deg(row["M"])
             fits.append(row)
         pw = f3["power"]
-        row = _blank(schema.LOCI_CURVATURE)
+        row = _blank(TBL.LOCI_CURVATURE)
         row.update(dict(zip(FIT_KEYS, key)))
-        row.update({c.name: pw[c.name] for c in schema.LOCI_CURVATURE if c.name in pw and c.name not in FIT_KEYS})
+        row.update({c.name: pw[c.name] for c in TBL.LOCI_CURVATURE if c.name in pw and c.name not in FIT_KEYS})
         eps = np.array([points[i]["fabric_eps0"] for i in idx], float)
         w = np.array([points[i]["n_seeds"] for i in idx], float)
         ok = np.isfinite(eps)
@@ -349,9 +347,9 @@ def trend_rows(curvature):
     for key in sorted(groups, key=str):
         g = groups[key]
         t = LS.curvature_trend([r["fabric_eps0"] for r in g], [r["b"] for r in g], [r["b_err"] for r in g])
-        row = _blank(schema.LOCI_TREND)
+        row = _blank(TBL.LOCI_TREND)
         row.update(dict(zip(_TREND_KEYS, key)))
-        row.update({c.name: t[c.name] for c in schema.LOCI_TREND if c.name in t})
+        row.update({c.name: t[c.name] for c in TBL.LOCI_TREND if c.name in t})
         used = [r for r in g if np.isfinite(r["fabric_eps0"]) and np.isfinite(r["b"])]
         row["packings"] = ";".join(f"{r['packing']}[{r['compaction_end']}]" for r in used)
         out.append(row)
@@ -410,7 +408,7 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
         try:
             curves = load_triaxial(path)
         except Exception as e:  # one unreadable product must not sink the table
-            row = _blank(schema.LOCI_RUNS)
+            row = _blank(TBL.LOCI_RUNS)
             row.update(path=str(path), status="error", reason=f"{type(e).__name__}: {e}",
                        criterion=f"plateau:{method}", sliding_threshold=sliding_threshold)
             rows.append(row)
@@ -427,131 +425,12 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
     mark_duplicates(rows, inputs, log)
     points = aggregate(rows)
     fits, curvature = fit_points(points, rows)
-    return {"runs": table_columns(rows, schema.LOCI_RUNS), "points": table_columns(points, schema.LOCI_POINTS),
-            "fits": table_columns(fits, schema.LOCI_FITS), "curvature": table_columns(curvature, schema.LOCI_CURVATURE),
-            "trend": table_columns(trend_rows(curvature), schema.LOCI_TREND)}
+    return {"runs": table_columns(rows, TBL.LOCI_RUNS), "points": table_columns(points, TBL.LOCI_POINTS),
+            "fits": table_columns(fits, TBL.LOCI_FITS), "curvature": table_columns(curvature, TBL.LOCI_CURVATURE),
+            "trend": table_columns(trend_rows(curvature), TBL.LOCI_TREND)}
 
 
 
-
-
-def write_hdf5(tables, path, meta=None):
-    """Write the loci tables to ``path`` (layout in :mod:`postprocess.contract.schema`, LOCI section)."""
-    import h5py
-
-    from postprocess.contract.writer import git_commit
-
-    def w(tmp):
-        with h5py.File(tmp, "w") as f:
-            f.attrs["loci_version"] = schema.LOCI_VERSION
-            f.attrs["kind"] = "loci"
-            f.attrs["git_commit"] = git_commit()
-            f.attrs["date"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-            f.attrs["command"] = " ".join(sys.argv)
-            for k, v in (meta or {}).items():
-                f.attrs[k] = v if isinstance(v, (str, int, float)) else json.dumps(v)
-            for tname, spec in schema.LOCI_TABLES.items():
-                g = f.create_group(f"{schema.LOCI}/{tname}")
-                cols = tables[tname]
-                for c in spec:
-                    data = cols[c.name]
-                    if c.dtype == "s":
-                        d = g.create_dataset(c.name, data=np.array(data, dtype=object),
-                                             dtype=h5py.string_dtype("utf-8"))
-                    else:
-                        d = g.create_dataset(c.name, data=data)
-                    d.attrs["unit"] = c.unit
-                    d.attrs["description"] = c.description
-    return atomic_write(path, w, ".h5")
-
-
-def read_hdf5(path):
-    """Read and check a loci file; return ``(tables, attrs)``.
-
-    Raises
-    ------
-    postprocess.contract.h5md.SchemaError
-        If the version, a column, a unit or a length does not match the schema.
-    """
-    import h5py
-
-    from postprocess.contract.h5md import SchemaError
-
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("kind") != "loci" or int(f.attrs.get("loci_version", -1)) != schema.LOCI_VERSION:
-            raise SchemaError(f"{path}: not a loci file of version {schema.LOCI_VERSION}")
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        tables = {}
-        for tname, spec in schema.LOCI_TABLES.items():
-            g = f.get(f"{schema.LOCI}/{tname}")
-            if g is None:
-                raise SchemaError(f"{path}: no {schema.LOCI}/{tname}")
-            cols, n = {}, None
-            for c in spec:
-                if c.name not in g:
-                    raise SchemaError(f"{path}: {schema.LOCI}/{tname} lacks column {c.name!r}")
-                d = g[c.name]
-                if d.attrs.get("unit") != c.unit:
-                    raise SchemaError(f"{path}: {tname}/{c.name} unit {d.attrs.get('unit')!r} != {c.unit!r}")
-                v = d.asstr()[()] if c.dtype == "s" else d[()]
-                if c.dtype == "s":
-                    v = np.array(v, dtype=object)
-                n = len(v) if n is None else n
-                if len(v) != n:
-                    raise SchemaError(f"{path}: {tname} columns have different lengths")
-                cols[c.name] = v
-            tables[tname] = cols
-    return tables, attrs
-
-
-def _fmt(v, dtype):
-    if dtype == "f":
-        return "nan" if np.isnan(v) else repr(float(v))  # inf: a one-seed interval's dof
-    return str(v)
-
-
-def write_csv_table(cols, spec, path):
-    """Write one column table (``{column: array}``, columns ``spec``) to ``path`` whole: a
-    temporary file renamed when complete, so a reader never sees half a table."""
-    n = len(cols[spec[0].name])
-
-    def w(tmp):
-        with open(tmp, "w", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow([c.name for c in spec])
-            for i in range(n):
-                wr.writerow([_fmt(cols[c.name][i], c.dtype) for c in spec])
-    return atomic_write(path, w, ".csv")
-
-
-def read_csv_table(path, spec):
-    """Read a table written by :func:`write_csv_table` (its header must be ``spec``'s columns)."""
-    with open(path, newline="") as fh:
-        rd = csv.reader(fh)
-        head = next(rd)
-        if head != [c.name for c in spec]:
-            raise ValueError(f"{path}: columns {head} != schema {[c.name for c in spec]}")
-        rows = list(rd)
-    cols = {}
-    for j, c in enumerate(spec):
-        vals = [r[j] for r in rows]
-        if c.dtype == "f":
-            cols[c.name] = np.array([float(v) for v in vals], float)
-        elif c.dtype == "i":
-            cols[c.name] = np.array([int(v) for v in vals], np.int64)
-        else:
-            cols[c.name] = np.array(vals, dtype=object)
-    return cols
-
-
-def write_csv(tables, stem):
-    """Write ``<stem>_runs.csv``, ``<stem>_points.csv``, ... (every loci table; SI, schema order)."""
-    return [write_csv_table(tables[tname], spec, f"{stem}_{tname}.csv") for tname, spec in schema.LOCI_TABLES.items()]
-
-
-def read_csv(stem):
-    """Read the CSV companions back into the same ``{table: {col: array}}`` structure."""
-    return {tname: read_csv_table(f"{stem}_{tname}.csv", spec) for tname, spec in schema.LOCI_TABLES.items()}
 
 
 def printed_rows(rows, line, fitted, verdict, indent="  "):

@@ -40,7 +40,7 @@ The fabric trend (:func:`seed_trend`): the exponent of every seed's own locus re
 that seed's ε, over the seeds of all packings of one model, N, I and boundary.
 
 Output: one LOCI_MEASURES row per (packing …, measure) in ``STEM_measures.csv``
-(:data:`postprocess.contract.schema.LOCI_MEASURES`), one LOCI_MEASURES_TREND row per measure in
+(:data:`postprocess.contract.tables.LOCI_MEASURES`), one LOCI_MEASURES_TREND row per measure in
 ``STEM_measures_trend.csv``, and the verdicts in words.
 """
 from __future__ import annotations
@@ -50,9 +50,11 @@ import sys
 
 import numpy as np
 
-from postprocess.contract import schema
+
+from postprocess.contract import tables as TBL
 from postprocess import locus_stats as LS
 from postprocess import loci
+from postprocess import loci_io
 
 #: measure → (p column, q column, p error column or None, q error column or None, description)
 MEASURES = {
@@ -100,7 +102,7 @@ def summarise(rows, min_P_Pa=0.0):
     Parameters
     ----------
     rows : list of dict
-        LOCI_RUNS rows (:func:`postprocess.loci.read_csv` ``["runs"]`` as row dicts, or
+        LOCI_RUNS rows (:func:`postprocess.loci_io.read_csv` ``["runs"]`` as row dicts, or
         :func:`postprocess.loci.run_row`).
     min_P_Pa : float
         Points below this confining pressure are left out [Pa].
@@ -117,7 +119,7 @@ def summarise(rows, min_P_Pa=0.0):
             key = tuple(c[k] for k in loci.FIT_KEYS)
             pts = sorted((pt for pt in points if tuple(pt[k] for k in loci.FIT_KEYS) == key),
                          key=lambda pt: pt["P_Pa"])
-            row = {c2.name: np.nan for c2 in schema.LOCI_MEASURES}
+            row = {c2.name: np.nan for c2 in TBL.LOCI_MEASURES}
             row.update({k: c[k] for k in loci.FIT_KEYS})
             row.update(measure=measure, description=desc, n_points=len(pts),
                        P_min_Pa=pts[0]["P_Pa"], P_max_Pa=pts[-1]["P_Pa"],
@@ -181,9 +183,9 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
             # two seeds fix a line exactly (no residual): a trend over seeds needs three or more
             t = (LS.curvature_trend(eps, b, b_err) if len(b) >= MIN_SEED_LOCI else
                  {"verdict": f"not fitted: {len(b)} seed loci (a trend over seeds needs {MIN_SEED_LOCI} or more)"})
-            row = {c.name: np.nan for c in schema.LOCI_MEASURES_TREND}
+            row = {c.name: np.nan for c in TBL.LOCI_MEASURES_TREND}
             row.update(dict(zip(TREND_KEYS, key)))
-            row.update({c.name: t[c.name] for c in schema.LOCI_MEASURES_TREND if c.name in t})
+            row.update({c.name: t[c.name] for c in TBL.LOCI_MEASURES_TREND if c.name in t})
             row.update(packings=";".join(sorted({seed[0] for seed in seeds})), measure=measure,
                        P_min_Pa=min(float(r["P_Pa"]) for g in seeds.values() for r in g), n_seed_loci=len(b),
                        seed_loci=";".join(names), eps_min=min(eps) if eps else np.nan,
@@ -225,11 +227,11 @@ def format_trend(rows):
 
 def write_csv(rows, path):
     """Write LOCI_MEASURES ``rows`` to ``path``, whole or not at all."""
-    return loci.write_csv_table(loci.table_columns(rows, schema.LOCI_MEASURES), schema.LOCI_MEASURES, path)
+    return loci_io.write_csv_table(loci.table_columns(rows, TBL.LOCI_MEASURES), TBL.LOCI_MEASURES, path)
 
 
 def _runs_rows(stem):
-    t = loci.read_csv(stem)["runs"]
+    t = loci_io.read_csv(stem)["runs"]
     n = len(next(iter(t.values())))
     return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(n)]
 
@@ -254,7 +256,7 @@ def main(argv=None):
     path = write_csv(rows, a.out or a.loci + "_measures.csv")
     trend = [r for v in a.min_P_kPa for per in (False, True) for r in seed_trend(runs, v * 1e3, per)]
     tpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_trend.csv")
-    loci.write_csv_table(loci.table_columns(trend, schema.LOCI_MEASURES_TREND), schema.LOCI_MEASURES_TREND, tpath)
+    loci_io.write_csv_table(loci.table_columns(trend, TBL.LOCI_MEASURES_TREND), TBL.LOCI_MEASURES_TREND, tpath)
     print(f"curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
           f"95 % intervals; each row's pressures are listed):")
     print(format_rows(rows))

@@ -37,7 +37,7 @@ import emt
 from postprocess.contract import measures
 from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
-from postprocess.contract.schema import SLIDING_TABLE
+from postprocess.contract.tables import SLIDING_TABLE
 
 #: the confinement series (postprocess.contract.schema) -> the field of :class:`Path`
 CONFINE_SERIES = {"confine_mean_pressure": "p", "confine_sliding_fraction": "sliding_fraction",
@@ -195,7 +195,7 @@ def _rows(path, source, max_records=None):
 
 
 def table(paths, mu=0.2, nu=0.2, max_records=None):
-    """Rows of :data:`postprocess.contract.schema.SLIDING_TABLE` from triaxial products.
+    """Rows of :data:`postprocess.contract.tables.SLIDING_TABLE` from triaxial products.
 
     Every product gives its confined state (source ``confined``); a product with the
     confinement path gives its records too (``confinement``); each packing gets the EMT's
@@ -228,7 +228,7 @@ def table(paths, mu=0.2, nu=0.2, max_records=None):
 
 
 def write_csv(rows, path):
-    """The table as CSV, columns of :data:`postprocess.contract.schema.SLIDING_TABLE` (written whole)."""
+    """The table as CSV, columns of :data:`postprocess.contract.tables.SLIDING_TABLE` (written whole)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     names = [c.name for c in SLIDING_TABLE]

@@ -17,6 +17,13 @@ import importlib
 import os
 import sys
 
+from postprocess import dem_vs_emt
+
+from postprocess import loci_io
+from postprocess.figures import fig4, fig8, fig_dem_vs_emt, fig_partition
+from postprocess.figures.cli import LOCI_FILE
+from postprocess.runs import find_triaxial, load_triaxial
+
 #: the figure modules of this package, in paper order (Figs. 1–3, fig1–fig3, come from
 #: `make emt-figures`; Table I from `make table1`)
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
@@ -30,7 +37,6 @@ RUNS_ARGS = {"fig4": ["--runs"]}
 def table_args(name, folder):
     """Arguments that make figure ``name`` draw from the tables in ``folder``."""
     if name == "fig4":
-        from postprocess.figures import fig4
         return ["--table", os.path.join(folder, os.path.basename(fig4.TABLE))]
     return ["--tables", folder]
 
@@ -38,19 +44,13 @@ def table_args(name, folder):
 def write_tables(folder, runs="runs", loci_file=None, log=print):
     """Write the figures' tables into ``folder`` from the runs under ``runs`` and the loci
     table ``loci_file`` (default ``results/loci.h5``, ``make loci``); return the paths."""
-    from postprocess import dem_vs_emt, loci
-    from postprocess.runs import find_triaxial, load_triaxial
-
-    from postprocess.figures import fig8, fig_dem_vs_emt, fig_partition
-    from postprocess.figures.cli import LOCI_FILE
-
     loci_file = loci_file or LOCI_FILE
     if not os.path.exists(loci_file):
         raise FileNotFoundError(f"no loci table {loci_file} (make loci writes it from the runs)")
-    tables = loci.read_hdf5(loci_file)[0]
+    tables = loci_io.read_hdf5(loci_file)[0]
     curves = fig_partition.paper_curves([load_triaxial(p) for p in find_triaxial(runs)])
     written = [fig_partition.write_table(curves, os.path.join(folder, fig_partition.TABLE))]
-    written += loci.write_csv(tables, os.path.join(folder, fig8.TABLE_STEM))
+    written += loci_io.write_csv(tables, os.path.join(folder, fig8.TABLE_STEM))
     written.append(dem_vs_emt.write_csv(dem_vs_emt.build(tables), os.path.join(folder, fig_dem_vs_emt.TABLE)))
     log(f"figures: tables from {runs} and {loci_file}: " + ", ".join(written))
     return written

@@ -25,9 +25,16 @@ import os
 import sys
 
 import numpy as np
+from matplotlib.legend_handler import HandlerTuple
+from scipy import stats
 
+from postprocess import loci, loci_measures
+
+from postprocess import loci_io
+from postprocess.contract import tables as TBL
 from postprocess.figures import style
 from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
+from postprocess.yieldpoint.plateau import FIXED_STRAIN
 
 #: markers of the paper: anisotropic squares, isotropic diamonds
 MARKERS = {"aniso": "s", "iso": "D"}
@@ -122,7 +129,6 @@ def peak_points(pts, idx):
     no interval for one seed), or None if the table has no peak column."""
     if "peak_q_over_p" not in pts:
         return None
-    from scipy import stats
     v = np.asarray(pts["peak_q_over_p"][idx], float)
     se = np.asarray(pts.get("peak_q_over_p_err", np.full(v.shape, np.nan))[idx], float)
     n = np.asarray(pts["n_seeds"][idx], float)
@@ -154,9 +160,6 @@ def measure_tables(tables, measure):
     """
     if measure == "plateau":
         return tables["points"], tables["fits"], tables.get("curvature")
-    from postprocess import loci, loci_measures
-    from postprocess.contract import schema
-
     runs = tables.get("runs")
     if runs is None or not len(runs.get("packing", ())):
         return None
@@ -168,8 +171,8 @@ def measure_tables(tables, measure):
     if not pts:
         return None
     fits, cur = loci.fit_points(pts, rows)
-    return (loci.table_columns(pts, schema.LOCI_POINTS), loci.table_columns(fits, schema.LOCI_FITS),
-            loci.table_columns(cur, schema.LOCI_CURVATURE))
+    return (loci.table_columns(pts, TBL.LOCI_POINTS), loci.table_columns(fits, TBL.LOCI_FITS),
+            loci.table_columns(cur, TBL.LOCI_CURVATURE))
 
 
 def _suffix(key, multi):
@@ -188,7 +191,7 @@ def _power(f):
 
 def make_figure(tables, measures=HEADLINE):
     """Panels (a) q(p) and (b) q/p(p) of the headline yield ``measures`` and (c) the q_T-plateau
-    measure, from loci tables (``postprocess.loci.read_hdf5`` / ``read_csv``).
+    measure, from loci tables (``postprocess.loci_io.read_hdf5`` / ``read_csv``).
 
     Line gids (stresses in kPa), ``<m>`` a measure (``peak``, ``fixed``; ``plateau`` when the
     table has no other): (a) ``<m>:<packing>`` (markers), ``fit_<m>:<packing>`` (power law),
@@ -198,8 +201,6 @@ def make_figure(tables, measures=HEADLINE):
     ``<packing>/<model>/N<N>/I<I>`` (``/<compaction_end>`` appended unless walls, then every other
     key that is not its default, e.g. ``/periodic``).
     """
-    from matplotlib.legend_handler import HandlerTuple
-
     pts = tables["points"]
     gr = groups(pts)
     if not gr:
@@ -298,15 +299,12 @@ def _plateau_panel(axp, tables, gr, multi, pp, pts):
             labels.append(rf"{name}: $q \propto p^b$, b = {_interval(f)}")
     axp.set_ylabel(style.Q_OVER_P_LABEL + " at the\n" + r"$q_T$-plateau onset")
     axp.set_title(r"the paper's measure, the $q_T$-plateau onset: " + ILL, fontsize=6, pad=2)
-    from matplotlib.legend_handler import HandlerTuple
     style.place_legend(axp, handles, labels, fontsize=6, handlelength=2.4, inside=(),
                        handler_map={tuple: HandlerTuple(ndivide=1)})
 
 
 def caption(tables, pts, measures, plateau_below):
     """The caption under the figure: what the markers, bars, lines and symbols are."""
-    from postprocess.yieldpoint.plateau import FIXED_STRAIN
-
     named = {"peak": "the peak of $q$ over the test (the strength; filled markers, solid lines)",
              "fixed": rf"$q$ at the deviatoric strain $\varepsilon_q$ = {FIXED_STRAIN:g} (open markers, dashed lines)",
              "plateau": r"$q$ at the onset of the $q_T$ plateau"}
@@ -343,21 +341,17 @@ TABLE_STEM = "loci"
 
 
 def load(path):
-    from postprocess.loci import read_hdf5
-
     if not os.path.exists(path):
         raise MissingInput(f"no loci table {path} (run `make loci`)")
-    return read_hdf5(path)[0]
+    return loci_io.read_hdf5(path)[0]
 
 
 def load_tables(folder):
     """The loci tables of a tables folder (``loci_*.csv``, written by ``make loci``)."""
-    from postprocess.loci import read_csv
-
     stem = os.path.join(folder, TABLE_STEM)
     if not os.path.exists(stem + "_points.csv"):
         raise MissingInput(f"no loci tables {stem}_*.csv (run `make loci` to write them from the runs)")
-    return read_csv(stem)
+    return loci_io.read_csv(stem)
 
 
 def main(argv=None):

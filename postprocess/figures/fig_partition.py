@@ -9,7 +9,7 @@ the same packing at the other pressure (800 ↔ 5000 kPa) when that run exists. 
 under the figure defines q_N and q_T; the legend sits where it covers no curve.
 
 The curves come from the triaxial products, or from the table they are written to
-(``partition.csv``, columns :data:`postprocess.contract.schema.PARTITION_CURVES`: ``make loci`` writes it
+(``partition.csv``, columns :data:`postprocess.contract.tables.PARTITION_CURVES`: ``make loci`` writes it
 from the runs, ``make figures`` draws from it without them). Where runs of several
 preparations exist, the figures draw the default one's (``handover``) when it is there.
 
@@ -24,11 +24,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+
+from postprocess.contract import tables as TBL
+from postprocess.contract.units import from_kPa
+from postprocess.loci_io import read_csv_table, write_csv_table
 from postprocess.yieldpoint.plateau import PlateauNotReached, detect_plateau
 from postprocess.runs import find_triaxial, load_triaxial, select
 
 from postprocess.figures import style
 from postprocess.figures.cli import MissingInput, parser, run_main
+from postprocess.figures.fig8 import CONTACT_LAWS
 
 #: (series attribute, label, colour)
 SERIES = (("q_over_p", style.Q_OVER_P_LABEL, "k"),
@@ -87,10 +92,7 @@ class Curve:
 
 def write_table(curves, path):
     """Write the curves (Curves or TriaxialCurves) to ``path`` whole, one row per record."""
-    from postprocess.contract import schema
-    from postprocess.loci import write_csv_table
-
-    cols = {c.name: [] for c in schema.PARTITION_CURVES}
+    cols = {c.name: [] for c in TBL.PARTITION_CURVES}
     for c in map(Curve.of, curves):
         n = len(c.eps_q)
         for name, v in (("packing", c.packing), ("P_Pa", c.P), ("model", c.model), ("N", c.N),
@@ -98,19 +100,16 @@ def write_table(curves, path):
             cols[name] += [v] * n
         for name in ("eps_q", "q_over_p", "qN_over_p", "qT_over_p"):
             cols[name] += list(getattr(c, name))
-    kinds = {c.name: c.dtype for c in schema.PARTITION_CURVES}
+    kinds = {c.name: c.dtype for c in TBL.PARTITION_CURVES}
     arrays = {k: np.array(v, dtype={"f": float, "i": np.int64, "s": object}[kinds[k]]) for k, v in cols.items()}
-    return write_csv_table(arrays, schema.PARTITION_CURVES, path)
+    return write_csv_table(arrays, TBL.PARTITION_CURVES, path)
 
 
 def read_table(path):
     """The Curves of a table written by :func:`write_table`, in file order."""
-    from postprocess.contract import schema
-    from postprocess.loci import read_csv_table
-
     if not os.path.exists(path):
         raise MissingInput(f"no table {path} (run `make loci` to write it from the runs)")
-    t = read_csv_table(path, schema.PARTITION_CURVES)
+    t = read_csv_table(path, TBL.PARTITION_CURVES)
     keys = list(zip(t["packing"], t["P_Pa"], t["model"], t["N"], t["compaction_end"], t["seed"]))
     out = []
     for key in dict.fromkeys(keys):
@@ -206,7 +205,6 @@ def select_runs(packing, P_pa, products=None, root="runs", loaded=None):
 def paper_curves(loaded):
     """The Curves Figs. 5–7 draw (their packing at their pressure and at the compared one) of
     ``loaded``, of the default preparation where runs of several exist: what the table holds."""
-    from postprocess.contract.units import from_kPa
     out = []
     for pk, P in sorted(set(PAPER_FIGURES.values())):
         for PP in (P, COMPARE_P_KPA.get(P)):
@@ -237,7 +235,6 @@ def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     """The partition figure of a packing at P [kPa] from ``products`` (default: every triaxial
     product under ``root``; ``loaded``: Curves of a table instead), on the axes shared by
     Figs. 5–7, with the other pressure dashed."""
-    from postprocess.contract.units import from_kPa
     if loaded is None:
         loaded = [load_triaxial(p) for p in (list(products) if products else find_triaxial(root))]
     paper = (packing, float(P_kpa)) in PAPER_FIGURES.values()
@@ -251,7 +248,6 @@ def paper_figure(packing, P_kpa, products=None, root="runs", loaded=None):
     shared = list(curves) + list(compare)
     for pk, P in PAPER_FIGURES.values():
         shared += select_runs(pk, from_kPa(P), loaded=loaded)
-    from postprocess.figures.fig8 import CONTACT_LAWS
     runs = ", ".join(sorted({f"N = {c.N}" for c in curves})) + f", {len(curves)} seed{'s' if len(curves) > 1 else ''}, " \
         + ", ".join(sorted({CONTACT_LAWS.get(c.model, c.model) for c in curves}))
     return make_figure(curves, title=f"{style.packing_style(packing)['label']}, P = {P_kpa:g} kPa\n{runs}",

@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from postprocess import dem_vs_emt, loci  # noqa: E402
+
+from postprocess import loci_io
 from postprocess.figures import all as all_figures  # noqa: E402
 from postprocess.figures import fig8, fig_dem_vs_emt, fig_partition, style  # noqa: E402
 from postprocess.figures.cli import lines_by_gid  # noqa: E402
@@ -35,7 +37,7 @@ def lab(tmp_path_factory):
                                x_n=0.002, noise=0.01, noise_seed=seed, n=150)
     os.makedirs(root / "results")
     tables = loci.build(loci.find_triaxial(str(runs)))
-    loci_h5 = loci.write_hdf5(tables, str(root / "results" / "loci.h5"))
+    loci_h5 = loci_io.write_hdf5(tables, str(root / "results" / "loci.h5"))
     folder = root / "tables"
     written = all_figures.write_tables(str(folder), str(runs), loci_h5, log=lambda m: None)
     return {"root": root, "runs": runs, "loci": loci_h5, "tables": tables, "folder": folder, "written": written}

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from postprocess import loci
-from postprocess.contract import schema
+
+from postprocess import loci_io
+from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import SchemaError
 from tests.postprocess.fixtures import triax_path, write_triaxial
 
@@ -52,13 +54,13 @@ def test_build_points_fits_and_roundtrip(tmp_path):
     assert np.isnan(runs["eps_q_peak"]).all()
 
     # HDF5 and CSV round trips: same columns, units, values
-    h5 = loci.write_hdf5(t, str(tmp_path / "out" / "loci.h5"), meta={"criterion": "plateau:mser"})
-    back, attrs = loci.read_hdf5(h5)
-    assert attrs["kind"] == "loci" and attrs["loci_version"] == schema.LOCI_VERSION
-    loci.write_csv(t, str(tmp_path / "out" / "loci"))
-    back_csv = loci.read_csv(str(tmp_path / "out" / "loci"))
+    h5 = loci_io.write_hdf5(t, str(tmp_path / "out" / "loci.h5"), meta={"criterion": "plateau:mser"})
+    back, attrs = loci_io.read_hdf5(h5)
+    assert attrs["kind"] == "loci" and attrs["loci_version"] == TBL.LOCI_VERSION
+    loci_io.write_csv(t, str(tmp_path / "out" / "loci"))
+    back_csv = loci_io.read_csv(str(tmp_path / "out" / "loci"))
     for b in (back, back_csv):
-        for tname, spec in schema.LOCI_TABLES.items():
+        for tname, spec in TBL.LOCI_TABLES.items():
             assert set(b[tname]) == {c.name for c in spec}
             for c in spec:
                 got, want = b[tname][c.name], t[tname][c.name]
@@ -71,7 +73,7 @@ def test_build_points_fits_and_roundtrip(tmp_path):
 
 
 def test_schema_loci_section_is_consistent():
-    for tname, spec in schema.LOCI_TABLES.items():
+    for tname, spec in TBL.LOCI_TABLES.items():
         names = [c.name for c in spec]
         assert len(names) == len(set(names)), tname
         for c in spec:
@@ -84,11 +86,11 @@ def test_schema_loci_section_is_consistent():
 def test_read_refuses_a_wrong_unit(tmp_path):
     import h5py
     t = loci.build([write_triaxial(tmp_path / "triax_P800.h5", n=300)["path"]])
-    h5 = loci.write_hdf5(t, str(tmp_path / "loci.h5"))
+    h5 = loci_io.write_hdf5(t, str(tmp_path / "loci.h5"))
     with h5py.File(h5, "a") as f:
         f["/loci/points/q_Pa"].attrs["unit"] = "kPa"
     with pytest.raises(SchemaError, match="unit"):
-        loci.read_hdf5(h5)
+        loci_io.read_hdf5(h5)
 
 
 def test_fit_line_exact_and_weighted():
@@ -259,4 +261,4 @@ def test_a_run_outside_the_tested_range_is_left_out_of_the_fits_and_said_once(tm
     assert err.count("left out of the fits") == 1
     assert loci.main(["--runs", str(root), "--out", out, "--include-untested"]) == 0
     assert "left out" not in capsys.readouterr().err
-    assert "untested" not in list(loci.read_csv(out)["runs"]["status"])
+    assert "untested" not in list(loci_io.read_csv(out)["runs"]["status"])

@@ -3,7 +3,9 @@ import numpy as np
 import pytest
 
 from postprocess import loci
-from postprocess.contract import schema
+
+from postprocess import loci_io
+from postprocess.contract import tables as TBL
 from postprocess import loci_measures as LM
 
 PRESSURES = np.array([100, 200, 400, 800, 1600, 3000, 5000]) * 1e3
@@ -17,7 +19,7 @@ def runs(b_plateau=1.0, b_peak=0.9, seeds=3, scatter=0.03, low_boost=0.0, rng=No
     for s in range(1, seeds + 1):
         f_seed = 1 + scatter * rng.standard_normal()
         for P in PRESSURES:
-            r = loci._blank(schema.LOCI_RUNS)
+            r = loci._blank(TBL.LOCI_RUNS)
             r.update(packing="aniso", P_Pa=P, model="hertz", N=2000, inertial_number=1e-3,
                      compaction_end="handover", preparation="settle+compress", packing_id="",
                      rotations="free", boundary="walls", seed=s, status="ok", fabric_eps0=0.04)
@@ -73,7 +75,7 @@ def test_unknown_measure_is_refused():
 def test_csv_round_trip(tmp_path):
     rows = LM.summarise(runs())
     path = LM.write_csv(rows, str(tmp_path / "m.csv"))
-    back = loci.read_csv_table(path, schema.LOCI_MEASURES)
+    back = loci_io.read_csv_table(path, TBL.LOCI_MEASURES)
     assert list(back["measure"]) == [r["measure"] for r in rows]
     assert np.allclose(back["b"], [r["b"] for r in rows])
 
@@ -141,8 +143,8 @@ def test_make_loci_prints_each_verdict_once_and_counts_the_unfitted(tmp_path, ca
     rows = [dict(r, fabric_eps0=0.03 + 0.01 * r["seed"]) for r in runs(seeds=3) if r["P_Pa"] >= 200e3]
     few = [dict(r, packing="iso", fabric_eps0=0.0) for r in runs(seeds=2) if r["P_Pa"] in (200e3, 400e3)]
     stem = str(tmp_path / "loci")
-    loci.write_csv({t: loci.table_columns(rows + few if t == "runs" else [], spec)
-                    for t, spec in schema.LOCI_TABLES.items()}, stem)
+    loci_io.write_csv({t: loci.table_columns(rows + few if t == "runs" else [], spec)
+                    for t, spec in TBL.LOCI_TABLES.items()}, stem)
     assert LM.main(["--loci", stem, "--min-P-kPa", "0", "200", "--out", str(tmp_path / "m.csv")]) == 0
     out = capsys.readouterr().out.splitlines()
     measures = [ln for ln in out if ln.startswith("  aniso [handover] hertz N=2000 walls, ")]
@@ -156,4 +158,4 @@ def test_make_loci_prints_each_verdict_once_and_counts_the_unfitted(tmp_path, ca
     assert "× 2 points (the curvature needs at least 3)" in unfitted[0]
     assert "seed loci (a trend over seeds needs 3 or more)" in unfitted[1]
     # the table keeps every row (a figure reads it by its cut)
-    assert len(loci.read_csv_table(str(tmp_path / "m.csv"), schema.LOCI_MEASURES)["measure"]) == 12
+    assert len(loci_io.read_csv_table(str(tmp_path / "m.csv"), TBL.LOCI_MEASURES)["measure"]) == 12

@@ -10,6 +10,8 @@ import pytest
 from scipy import stats
 
 from postprocess import loci
+
+from postprocess import loci_io
 from postprocess import locus_stats as LS
 
 PRESSURES = np.array([100, 200, 400, 800, 1600, 3200, 5000]) * 1e3
@@ -195,10 +197,10 @@ def test_loci_tables_carry_the_intervals_curvature_and_trend(tmp_path):
     assert list(tr["n_packings"]) == [2] and np.isfinite(tr["slope"]).all()
     fits = t["fits"]
     assert ((fits["M_lo"] <= fits["M"]) & (fits["M"] <= fits["M_hi"])).all()
-    h5 = loci.write_hdf5(t, str(tmp_path / "loci.h5"))
-    back, _ = loci.read_hdf5(h5)
-    loci.write_csv(t, str(tmp_path / "loci"))
-    back_csv = loci.read_csv(str(tmp_path / "loci"))
+    h5 = loci_io.write_hdf5(t, str(tmp_path / "loci.h5"))
+    back, _ = loci_io.read_hdf5(h5)
+    loci_io.write_csv(t, str(tmp_path / "loci"))
+    back_csv = loci_io.read_csv(str(tmp_path / "loci"))
     for b in (back, back_csv):
         for name in ("curvature", "trend"):
             for col, v in t[name].items():

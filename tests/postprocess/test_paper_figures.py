@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from postprocess import loci  # noqa: E402
+
+from postprocess import loci_io
 from postprocess.figures import all as all_figures  # noqa: E402
 from postprocess.figures import fig4, fig5, fig6, fig7, fig8, fig_dem_vs_emt, fig_partition, style  # noqa: E402
 from postprocess.figures.cli import lines_by_gid  # noqa: E402
@@ -36,7 +38,7 @@ def lab(tmp_path_factory):
     # the settled heap beside the anisotropic runs: its last fabric_eps is 0.06 + 0.02 = 0.08
     write_compress(str(runs / "aniso-N500-s1" / "settled.h5"), eps0=0.12, eps_min=0.06)
     tables = loci.build(loci.find_triaxial(str(runs)))
-    loci_h5 = loci.write_hdf5(tables, str(root / "results" / "loci.h5"))
+    loci_h5 = loci_io.write_hdf5(tables, str(root / "results" / "loci.h5"))
     return {"root": root, "runs": runs, "truths": truths, "compress": comp, "loci": loci_h5,
             "tables": tables}
 
@@ -89,7 +91,7 @@ def test_fig8_points_fits_and_the_plateau_panel(lab):
     """(a): the fixed-strain measure's seed means and power law (the synthetic records have no
     peak); (c): q/p at the q_T plateau onset with its Mohr–Coulomb M."""
     from postprocess import loci_measures
-    tables, _ = loci.read_hdf5(lab["loci"])
+    tables, _ = loci_io.read_hdf5(lab["loci"])
     fig = fig8.make_figure(tables)
     L = lines_by_gid(fig)
     pts = tables["points"]
@@ -120,7 +122,7 @@ def test_fig8_points_fits_and_the_plateau_panel(lab):
 
 def test_fig_dem_vs_emt(lab):
     from postprocess import dem_vs_emt
-    tables, _ = loci.read_hdf5(lab["loci"])
+    tables, _ = loci_io.read_hdf5(lab["loci"])
     t = dem_vs_emt.build(tables)
     s = {k[0]: v for k, v in fig_dem_vs_emt.structure(t).items()}
     assert s["aniso"]["eps"] == pytest.approx(0.05, abs=1e-12) and s["iso"]["eps"] == pytest.approx(0.002, abs=1e-12)
@@ -274,7 +276,7 @@ def test_partition_figures_share_axes_and_overlay_the_other_pressure(lab):
 def test_dem_vs_emt_theory_at_three_eps(lab):
     from postprocess import dem_vs_emt
     from postprocess.table1 import PAPER
-    tables, _ = loci.read_hdf5(lab["loci"])
+    tables, _ = loci_io.read_hdf5(lab["loci"])
     t = dem_vs_emt.build(tables)
     s = {k[0]: v for k, v in fig_dem_vs_emt.structure(t).items()}
     assert s["aniso"]["eps_settled"] == pytest.approx(0.08) and np.isnan(s["iso"]["eps_settled"])

@@ -4,7 +4,7 @@
 PREPARATION=<name> N=<N> SEED=<s> MODEL=<m>``, one at a time: each holds one core for minutes),
 then writes one row per compressed product of a named preparation found under ``RUNS`` — the
 requested ones and any other — to ``docs/figures/states.csv`` (columns
-:data:`postprocess.contract.schema.STATES_TABLE`) and prints it. Two names of one state
+:data:`postprocess.contract.tables.STATES_TABLE`) and prints it. Two names of one state
 (``aniso-loose`` and ``handover`` of the aniso packing) share a product and get one row each, so
 that every name a researcher may type has its row.
 
@@ -24,7 +24,8 @@ import sys
 
 import numpy as np
 
-from postprocess.contract import schema
+
+from postprocess.contract import tables as TBL
 from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
@@ -33,7 +34,7 @@ from yade_scripts.core import layout, preparations
 #: the preparations ``make states`` builds unless told: the corners, the fabric series and the
 #: frictionless isotropic densification (``handover`` is aniso-loose or iso-dense)
 DEFAULT_PREPARATIONS = tuple(n for n in preparations.NAMES if n != "handover")
-COLUMNS = tuple(c.name for c in schema.STATES_TABLE)
+COLUMNS = tuple(c.name for c in TBL.STATES_TABLE)
 TABLE = os.path.join("docs", "figures", "states.csv")
 
 
@@ -129,7 +130,7 @@ def write(rows, path):
 
 def read(path):
     """The rows of a states table (numbers as floats or ints, text as text)."""
-    kinds = {c.name: c.dtype for c in schema.STATES_TABLE}
+    kinds = {c.name: c.dtype for c in TBL.STATES_TABLE}
     with open(path, newline="") as fh:
         out = []
         for r in csv.DictReader(fh):

@@ -44,9 +44,12 @@ import argparse
 import sys
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from postprocess.contract.h5md import Product, SchemaError
 from yade_scripts.core import layout
 from yade_scripts.scene import params as PRM
+from yade_scripts.scene.boundary import wall_faces
 
 #: largest sphere–sphere overlap and sphere–wall crossing accepted, in mean diameters: a
 #: Hertz contact at 1e-3 D carries ~E D² (1e-3)^1.5 / 3 ≈ 40 MPa × D², i.e. a stress of order
@@ -80,7 +83,6 @@ def read(path):
         The file is missing, unreadable, not of the schema, not of kind ``packing`` or lacks
         radii, positions or box edges.
     """
-    from postprocess.contract.h5md import Product, SchemaError
     try:
         with Product(path) as p:
             prm = p.parameters
@@ -105,7 +107,6 @@ def max_overlap(centres, radius):
 
     Distances are the plain (non-periodic) ones: the scene's walls replace any periodic face.
     """
-    from scipy.spatial import cKDTree
     c = np.asarray(centres, float)
     r = np.asarray(radius, float)
     pairs = cKDTree(c).query_pairs(2.0 * float(r.max()), output_type="ndarray")
@@ -193,7 +194,6 @@ def sphere_faults(centres, radius, edges, periodic, names=None):
 
 def overlaps(centres, radius, ok, tol):
     """``[(overlap [m], i, j)]`` of the pairs of valid (``ok``) spheres overlapping by more than ``tol``, largest first."""
-    from scipy.spatial import cKDTree
     idx = np.flatnonzero(ok)
     c, r = np.asarray(centres, float)[idx], np.asarray(radius, float)[idx]
     if len(idx) < 2:
@@ -285,7 +285,6 @@ def faults(centres, radius, edges, periodic, allow_periodic=False, names=None):
         return out
     c, r = c[ok], r[ok]
     d = 2.0 * float(r.mean())
-    from yade_scripts.scene.boundary import wall_faces
     L = np.diff(wall_faces(c, r, e, per), axis=1)[:, 0]
     # the limits of every scene (params); the count of spheres is not one of them here: a box
     # ≥ 4 D with φ ≥ 0.2 holds ≥ 25 spheres, and a crystal of 172 is an assembly
@@ -334,7 +333,6 @@ def check(path, periodic="refuse"):
 def measures(centres, radius, edges, periodic):
     """The measures of an accepted packing: ``N``, ``D_mean`` [m], ``faces`` (3, 2) [m] (the walls of
     the scene), ``box_diameters`` (3,), ``phi``, ``max_overlap_D``, ``periodic`` (3,) bool."""
-    from yade_scripts.scene.boundary import wall_faces
     c, r, per = np.asarray(centres, float), np.asarray(radius, float), np.asarray(periodic, bool)
     d = 2.0 * float(r.mean())
     faces = wall_faces(c, r, np.asarray(edges, float), per)
