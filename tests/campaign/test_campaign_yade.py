@@ -23,7 +23,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TABLE = "tests/campaign/tiny.table"
 #: a laboratory links docs/ to this checkout (tests/campaign/labs.py), so its `make loci` writes
 #: the figures' tables into a folder of its own, not over the checkout's committed ones
-LOCI = ["make", "-s", "loci", "FIG_TABLES=figure-tables"]
+LOCI = ["make", "-s", "loci", "FIG_TABLES=figure-tables", "INCLUDE_UNTESTED=1"]   # N = 200, I = 1e-2: outside the tested ranges
 #: the checkout's committed figure tables before any laboratory ran (what they must leave alone)
 FIG_DIR = os.path.join(os.path.dirname(os.path.dirname(HERE)), "docs", "figures")
 
@@ -208,7 +208,7 @@ def test_slurm_arrays_run_the_table(slurm_lab):
     finally:
         os.chdir(cwd)
         sys.path.remove(s["lab"])
-    assert s["status"].stdout.count(" done ") == 3
+    assert len(re.findall(r"line +\d+  done", s["status"].stdout)) == 3
     assert s["again"].returncode == 0 and "nothing to submit" in s["again"].stdout
     assert s["loci"].returncode == 0, s["loci"].stderr
 

@@ -65,9 +65,10 @@ def _kill_in_shear(runs):
             break
         time.sleep(0.2)
     assert p.poll() is None, "the run ended before its shear could be stopped"
-    time.sleep(2.0)
+    time.sleep(0.3)      # the shear of 200 spheres at I = 1e-2 takes ~2 s: stopped early in it
     os.killpg(p.pid, signal.SIGTERM)
     p.wait(timeout=120)
+    assert os.path.exists(part), "the shear ended before the signal: nothing to resume (the test stopped nothing)"
 
 
 def test_a_replaced_packing_rebuilds_everything_after_it(tmp_path):
