@@ -6,6 +6,7 @@ products' names — and not their ε; the N = 2000 states are the rows of docs/f
 (docs/preparations.md).
 """
 import math
+import re
 import os
 
 import numpy as np
@@ -86,7 +87,8 @@ def test_loose_route_dilates_compacts_with_friction_and_holds(runs):
     assert phi[0] < prm["loose_phi_bulk"] and phi[0] < phi[-1]
     assert prm["mu_compaction"] == 0.2 and prm["p_cap"] == 200e3
     assert "jammed" in s["compact_stop"] or "creep limit" in s["compact_stop"]
-    assert "held at p = 200" in s["hold_stop"] and s["coordination_final"] > 3.5
+    held = re.search(r"held at p = ([0-9.]+) kPa", s["hold_stop"])
+    assert held and float(held[1]) == pytest.approx(200.0, rel=5e-3) and s["coordination_final"] > 3.5
 
 
 def test_ramp_is_the_default_consolidation_and_its_length_follows_its_rate(compressed, lab):

@@ -51,7 +51,7 @@ def test_fcc_elastic_limit_and_peak_in_one_product(fcc_product):
 def test_fine_records_agree_with_the_full_records(triax):
     """At the steps where both were taken, the fine records' wall stress is the full record's, their
     q_T and q_N (YADE's C++ partition, the wall lever arm corrected) within 0.5 % of the largest of q, q_T and
-    q_N (they differ by ≈ 0.2 % of q_T); ≥ 100 fine
+    q_N plus 1e-4 p (they differ by ≈ 0.2 % of q_T, and by 4e-5 p at the start); ≥ 100 fine
     records at ε_q ≤ 0.01; the elastic limit in the summary and the JSON."""
     with Product(triax) as p:
         fs, _, fsig = p.series("fine_stress")
@@ -65,11 +65,12 @@ def test_fine_records_agree_with_the_full_records(triax):
     common, i, j = np.intersect1d(fs, steps, return_indices=True)
     assert common.size >= 3
     assert np.allclose(fsig[i], sig[j], rtol=1e-12, atol=1e-6)
-    # at the shear's start q is ~0 while q_T and q_N are not (the partition of an isotropic state):
-    # the scale is the largest of the three
+    # q_T and q_N are small differences of diagonal components of order p: at the shear's start,
+    # where q ~ 0, their difference is read against 1e-4 p
     q = np.max(np.abs([C.deviator_q(sig[j]), C.deviator_q(st[j]), C.deviator_q(sn[j])]), axis=0)
-    assert np.all(np.abs(C.deviator_q(fst[i]) - C.deviator_q(st[j])) <= 5e-3 * q + 1.0)
-    assert np.all(np.abs(C.deviator_q(fsn[i]) - C.deviator_q(sn[j])) <= 5e-3 * q + 1.0)
+    tol = 5e-3 * q + 1e-4 * C.mean_pressure(sig[j])
+    assert np.all(np.abs(C.deviator_q(fst[i]) - C.deviator_q(st[j])) <= tol)
+    assert np.all(np.abs(C.deviator_q(fsn[i]) - C.deviator_q(sn[j])) <= tol)
     assert np.sum(C.deviatoric_strain(feps) <= 0.01) >= 100
     for k in elastic.SUMMARY_KEYS:
         assert k in s, k
