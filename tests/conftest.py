@@ -16,6 +16,9 @@ if ROOT not in sys.path:
 # it, and two threads make the in-process settles differ from run to run (not bit-reproducible)
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# `make test` exports the time it started (LAB_MAKE_STARTED, for the runner's one-line chains):
+# a make a test starts is a make of its own, not part of that one
+os.environ.pop("LAB_MAKE_STARTED", None)
 
 
 def _yade_available():

@@ -95,21 +95,26 @@ def killed_lab(tmp_path_factory):
     try:
         camp = C.load(TABLE)
         while time.monotonic() - t0 < BUDGET and p.poll() is None:
-            sts = C.states(camp)
-            last = sts
             # killed in the shear proper, past its first records and far from its end (a line
             # near its end may finish between this look and the kill; a shear stops at the
             # earliest at its 40th record, ε_q = 0.04), and not while the other
             # job prepares a state (a line sheared from a resumed preparation is no fresh line
-            # left to compare digit for digit)
-            running = [(ln, t) for ln, (s, t) in sts.items() if s == "running"
-                       and 0.003 < float((re.search(r"ε_q = (-?[0-9.]+)", t) or [0, "0"])[1]) < 0.03]
+            # left to compare digit for digit). A shear of 200 spheres at I = 1e-2 crosses that
+            # window in about a second: the look reads the live .part files alone (make status
+            # reads every product, 0.3 s a look)
             preparing = any(os.path.exists(n.product + ".part") for n in camp.nodes.values()
                             if n.kind != "triaxial")
+            running = []
+            for ln, line in camp.lines.items():
+                part = line.node.product + ".part"
+                prog = None if preparing or not os.path.exists(part) else C.live_progress(part)
+                if prog and 0.003 < prog[0] < 0.03:
+                    running.append((ln, C.line_state(line)[1]))
+            last = {ln: ("running", t) for ln, t in running}
             if running and not preparing:
                 seen = running[0]
                 break
-            time.sleep(0.1)
+            time.sleep(0.02)
         victims = [p.pid] + _descendants(p.pid)
         for q in victims:  # a crash of the machine: nobody cleans up
             try:

@@ -201,7 +201,8 @@ def test_a_resumed_preparation_changes_no_printed_measure_beyond_its_tolerance_a
     t1, f1 = _shear(cut, str(tmp_path / "triax_cut.h5"))
     print(f"N = 2000 resumed vs uninterrupted: peak q/p {t1['peak_q_over_p']:.4f} vs {t0['peak_q_over_p']:.4f}, "
           f"q/p(0.03) {f1:.4f} vs {f0:.4f}, yield q/p {t1.get('yield_q_over_p')} ± {t1.get('yield_q_over_p_stderr')} "
-          f"vs {t0.get('yield_q_over_p')} ± {t0.get('yield_q_over_p_stderr')}")
+          f"vs {t0.get('yield_q_over_p')} ± {t0.get('yield_q_over_p_stderr')}, elastic limit q/p "
+          f"{t1.get('elastic_limit_q_over_p')} vs {t0.get('elastic_limit_q_over_p')}")
     assert abs(t1["peak_q_over_p"] / t0["peak_q_over_p"] - 1) < RESUME_TOL_N2000["peak_q_over_p"]
     assert abs(f1 / f0 - 1) < RESUME_TOL_N2000["fixed_q_over_p"]
     if "yield_q_over_p" in t0 and "yield_q_over_p" in t1:

@@ -446,17 +446,31 @@ def locked(product, cmd, log=None):
     try:
         if not _rebuild(product, before):
             return 0
-        child = subprocess.Popen(cmd, env={**os.environ, HELD_ENV: os.path.abspath(product)})
         # Ctrl-C or a runner stopping its builds signals the whole process group: the stage
-        # gets it and checkpoints; we hold the lock until it has exited
-        old = {sg: signal.signal(sg, signal.SIG_IGN) for sg in (signal.SIGINT, signal.SIGTERM)}
+        # gets it and checkpoints; we hold the lock until it has exited. Ignored here from
+        # before the stage starts (a signal between its start and ours would kill this holder),
+        # and back to the default in the stage from its first instruction
+        old = {sg: signal.signal(sg, signal.SIG_IGN) for sg in STOP_SIGNALS}
         try:
+            child = subprocess.Popen(cmd, env={**os.environ, HELD_ENV: os.path.abspath(product)},
+                                     preexec_fn=_default_stop_signals)
             return _stopped_early(product, child.wait())
         finally:
             for sg, h in old.items():
                 signal.signal(sg, h)
     finally:
         lock.release()
+
+
+#: the signals that stop a build at its checkpoint
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _default_stop_signals():
+    """In a stage's process before it runs: :data:`STOP_SIGNALS` at their default (an ignored
+    signal would stay ignored across exec)."""
+    for sg in STOP_SIGNALS:
+        signal.signal(sg, signal.SIG_DFL)
 
 
 def _fingerprint(product):
