@@ -150,9 +150,9 @@ def test_interrupted_compression_resumes_to_the_uninterrupted_state(lab, compres
 
 #: how far the printed measures of a test on a resumed preparation may be from those on the
 #: uninterrupted one, at N = 2000 (docs/reliability.md, "Checkpoints and resume"): the compression's (as above),
-#: and the triaxial test's q/p at the peak, at ε_q = 0.03 (the fixed-strain measure) and at the
-#: yield point (q_T plateau; its combined standard errors)
-RESUME_TOL_N2000 = {"peak_q_over_p": 0.03, "fixed_q_over_p": 0.03, "yield_se": 3.0}
+#: and the triaxial test's q/p at the peak, at ε_q = 0.03 (the fixed-strain measure), at the
+#: elastic limit and at the q_T plateau (its combined standard errors)
+RESUME_TOL_N2000 = {"peak_q_over_p": 0.03, "fixed_q_over_p": 0.03, "yield_se": 3.0, "elastic_q_over_p": 0.03}
 
 
 def _shear(compressed, out):
@@ -208,5 +208,6 @@ def test_a_resumed_preparation_changes_no_printed_measure_beyond_its_tolerance_a
     if "yield_q_over_p" in t0 and "yield_q_over_p" in t1:
         se = (t0["yield_q_over_p_stderr"] ** 2 + t1["yield_q_over_p_stderr"] ** 2) ** 0.5
         assert abs(t1["yield_q_over_p"] - t0["yield_q_over_p"]) < RESUME_TOL_N2000["yield_se"] * se
+    assert abs(t1["elastic_limit_q_over_p"] / t0["elastic_limit_q_over_p"] - 1) < RESUME_TOL_N2000["elastic_q_over_p"]
     assert t0["upstream_resumed"] == ""
     assert t1["upstream_resumed"].startswith(f"compress {cut} resumed at steps [{s1['resumed_at_steps'][0]}]")
