@@ -99,7 +99,7 @@ $(foreach v,$(LAYOUT),$(eval $(firstword $(subst =, ,$(v))) := $(patsubst $(firs
 
 SETUP := .stamps/setup
 
-.PHONY: help setup test test-fast
+.PHONY: help setup test test-long test-fast
 help: ## list the targets and variables
 	@echo "Targets:"
 	@grep -hE '^[a-zA-Z0-9_.%-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/  \1\t\2/' | expand -t 22
@@ -113,8 +113,11 @@ $(SETUP): tools/setup.sh
 
 setup: $(SETUP) ## install what is missing (apt: yade, python3-h5py, ...); idempotent
 
-test: $(SETUP) ## run the whole test suite (YADE tests included)
-	$(PY) -m pytest -q tests
+test: $(SETUP) ## run the test suite (YADE tests included; the N >= 2000 checks of several minutes: make test-long)
+	$(PY) -m pytest -q -m "not long" tests
+
+test-long: $(SETUP) ## run the N >= 2000 checks of several minutes (marked long; about 6 min here)
+	$(PY) -m pytest -q -m long tests
 
 test-fast: $(SETUP) ## run the tests not marked yade or slow
 	$(PY) -m pytest -q -m "not yade and not slow" tests

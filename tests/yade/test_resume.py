@@ -168,6 +168,7 @@ def _shear(compressed, out):
         return p.summary, strain_yield(c.eps_q, c.q, c.p).q_over_p
 
 
+@pytest.mark.long
 def test_a_resumed_preparation_changes_no_printed_measure_beyond_its_tolerance_at_N2000(tmp_path):
     """SIGTERM in the compression of N = 2000 spheres, resumed: the compressed state within the
     tolerances above, and the triaxial test on it within RESUME_TOL_N2000 of the test on the
