@@ -561,7 +561,12 @@ def exit_status(name, run):
         if not e.reported:
             print(f"{name}: interrupted ({e}); rerun to resume from its last checkpoint, if it wrote one, "
                   f"else to start over", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        # the checkpoint and the product are written and closed (the stage's finally blocks have
+        # run); the interpreter's teardown with YADE's threads stopped mid-run aborted now and
+        # then ("FATAL: exception not rethrown", status 134), so the process ends here
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
     return 0
 
 
