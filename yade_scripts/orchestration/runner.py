@@ -41,7 +41,7 @@ from yade_scripts.orchestration import campaign as C
 from yade_scripts.orchestration import slurm
 from yade_scripts.core.verbosity import verbose
 from yade_scripts.orchestration.lock import LockBusy, ProductLock, lock_holder
-from yade_scripts.stages import provenance
+from yade_scripts.stages import provenance, signals
 
 #: environment variable naming the product whose lock the parent build holds (:func:`locked`)
 HELD_ENV = "CAMPAIGN_HELD_LOCK"
@@ -446,31 +446,14 @@ def locked(product, cmd, log=None):
     try:
         if not _rebuild(product, before):
             return 0
-        # Ctrl-C or a runner stopping its builds signals the whole process group: the stage
-        # gets it and checkpoints; we hold the lock until it has exited. Ignored here from
-        # before the stage starts (a signal between its start and ours would kill this holder),
-        # and back to the default in the stage from its first instruction
-        old = {sg: signal.signal(sg, signal.SIG_IGN) for sg in STOP_SIGNALS}
-        try:
-            child = subprocess.Popen(cmd, env={**os.environ, HELD_ENV: os.path.abspath(product)},
-                                     preexec_fn=_default_stop_signals)
+        # Ctrl-C or a runner stopping its builds signals the whole process group: the stage gets
+        # it and checkpoints, and we hold the lock until it has exited
+        with signals.noted(signals.SIGNALS) as got:
+            child = subprocess.Popen(cmd, env={**os.environ, HELD_ENV: os.path.abspath(product)})
+            signals.forward(got, child.pid)     # one that came before the stage's exec missed it
             return _stopped_early(product, child.wait())
-        finally:
-            for sg, h in old.items():
-                signal.signal(sg, h)
     finally:
         lock.release()
-
-
-#: the signals that stop a build at its checkpoint
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-def _default_stop_signals():
-    """In a stage's process before it runs: :data:`STOP_SIGNALS` at their default (an ignored
-    signal would stay ignored across exec)."""
-    for sg in STOP_SIGNALS:
-        signal.signal(sg, signal.SIG_DFL)
 
 
 def _fingerprint(product):

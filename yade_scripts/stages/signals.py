@@ -20,6 +20,7 @@ over if it wrote none. Either way the command exits with status 130.
 """
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from contextlib import contextmanager
@@ -91,3 +92,27 @@ def reported(exc):
     """``exc`` (an :class:`Interrupted`) marked as said."""
     exc.reported = True
     return exc
+
+
+@contextmanager
+def noted(sigs):
+    """For the ``with`` block: ``sigs`` noted in the yielded list instead of acted on (a process
+    that waits for a child which handles them itself). A handler, unlike an ignored signal, is
+    back to the default in a child from its exec on."""
+    got = []
+    old = {s: signal.signal(s, lambda signum, _frame: got.append(signum)) for s in sigs}
+    try:
+        yield got
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def forward(got, pid):
+    """Send ``pid`` the first signal noted in ``got`` so far (one sent to the process group
+    between the child's fork and its exec reached no handler of the child's)."""
+    if got:
+        try:
+            os.kill(pid, got[0])
+        except ProcessLookupError:
+            pass
