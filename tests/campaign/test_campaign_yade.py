@@ -109,7 +109,11 @@ def killed_lab(tmp_path_factory):
                 part = line.node.product + ".part"
                 prog = None if preparing or not os.path.exists(part) else C.live_progress(part)
                 if prog and 0.003 < prog[0] < 0.03:
-                    running.append((ln, C.line_state(line)[1]))
+                    # the status reads the .part again: a read that meets the writer mid-flush
+                    # finds no record (its text then says "confining"); look again
+                    text = C.line_state(line)[1]
+                    if "ε_q =" in text:
+                        running.append((ln, text))
             last = {ln: ("running", t) for ln, t in running}
             if running and not preparing:
                 seen = running[0]
