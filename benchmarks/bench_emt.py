@@ -11,20 +11,11 @@ moments (target 1e-10 relative). Exit status 1 if the accuracy target is missed
 from __future__ import annotations
 
 import sys
-import time
 
 import emt
+from timing import best_of
 
 
-def best_of(fn, repeat=5, number=1):
-    """Smallest mean wall time [s] of ``number`` calls over ``repeat`` trials."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / number)
-    return best
 
 
 def main(argv=None):
@@ -32,21 +23,18 @@ def main(argv=None):
 
     Y = importlib.import_module("emt.yield_locus")
     eps = 0.2
-    t_omega = best_of(lambda: emt.omega(eps), repeat=5, number=200)
+    t_omega, _ = best_of(lambda: emt.omega(eps), repeat=5, number=200)
     print(f"omega(eps={eps}) [Gauss-Legendre, 64 nodes]: {t_omega * 1e6:.1f} us per call")
 
     n_p = 60
     p = emt.paper_data.pressure_grid(n_p)
-    t_fig = best_of(lambda: emt.figure_data(p=p), repeat=3)
+    t_fig, _ = best_of(lambda: emt.figure_data(p=p), repeat=3)
     d = emt.figure_data(p=p)
     print(f"Fig. 1-3 data ({len(d['curves'])} values of eps x {n_p} pressures; gamma, Delta, q at first yield): "
           f"{t_fig:.3f} s")
 
     sp = emt.Specimen.make(eps=0.3)
-    box = {}
-    t_asm = best_of(lambda: box.update(r=emt.AffineAssembly(sp).compute(8e5, n_consolidation=40, n_triaxial=200)),
-                    repeat=3)
-    r = box["r"]
+    t_asm, r = best_of(lambda: emt.AffineAssembly(sp).compute(8e5, n_consolidation=40, n_triaxial=200), repeat=3)
     print(f"affine assembly (64 orientations, {r.p.size} load steps: 40 consolidation + 200 triaxial, secant law): "
           f"{t_asm:.3f} s; first-yield q/p = {r.first_yield().ratio:.6f} vs omega = {emt.omega(0.3):.6f}")
 

@@ -16,9 +16,7 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 
-import h5py
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -28,6 +26,7 @@ from postprocess.contract import contacts, schema  # noqa: E402 (after the path 
 from postprocess.contract.h5md import Product  # noqa: E402
 from postprocess.contract.writer import RunWriter  # noqa: E402
 from yade_scripts.stages import states  # noqa: E402
+from timing import best_of  # noqa: E402 (benchmarks/, the script's folder)
 
 #: the position frames each product kind held before it stored its states (docs/states.md)
 FRAMES_BEFORE = {"settle": ("initial", "final"), "compress": (), "triaxial": ("confined", "final")}
@@ -45,15 +44,6 @@ def arrays_of(st):
             "fs": c["force_tangential"][w]}
     return pp, wall
 
-
-def best_of(fn, repeat=5):
-    """Smallest wall time of ``repeat`` calls of ``fn`` [s], and its last result."""
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def one_state(p, name, scratch):

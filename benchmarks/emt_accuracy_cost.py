@@ -19,18 +19,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-import time
 
 import numpy as np
 
+from timing import best_of
 
-def timed(fn, repeat=3):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+
 
 
 def quadrature_study(eps=0.2):
@@ -42,8 +36,8 @@ def quadrature_study(eps=0.2):
     ref_r = C.elastic_ratio(eps, 0.2, n=512)
     rows = []
     for n in (2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64):
-        tw, w = timed(lambda: [emt.omega(eps, n=n) for _ in range(50)])
-        tr, r = timed(lambda: C.elastic_ratio(eps, 0.2, n=n), repeat=2)
+        tw, w = best_of(lambda: [emt.omega(eps, n=n) for _ in range(50)], repeat=3)
+        tr, r = best_of(lambda: C.elastic_ratio(eps, 0.2, n=n), repeat=2)
         rows.append((n, abs(w[0] - ref_w) / ref_w, tw / 50, abs(r - ref_r) / ref_r, tr))
     return rows
 
@@ -65,11 +59,11 @@ def assembly_study(eps=0.2, p=8e5):
     end_err = lambda r: abs(r.q[-1] / r.p[-1] - ref_end) / ref_end
     out = {"nodes": [], "steps": []}
     for n in (8, 16, 32, 64, 128, 256):
-        t, r = timed(lambda: run(n, 201), repeat=3)
+        t, r = best_of(lambda: run(n, 201), repeat=3)
         dth = float(np.min(np.abs(np.arccos(r.cos_theta) - thc)))
         out["nodes"].append((n, fy_err(r), fy_err(run(n, 200)), end_err(r) if n < 256 else np.nan, t, dth))
     for steps in (25, 50, 100, 200, 400, 800):
-        t, r = timed(lambda: run(64, steps), repeat=3)
+        t, r = best_of(lambda: run(64, steps), repeat=3)
         other = run(64, steps + 1)
         odd = r if steps % 2 else other
         out["steps"].append((steps, fy_err(r), fy_err(other), end_err(r), t, lerp_ratio(odd) / w - 1.0))
