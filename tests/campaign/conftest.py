@@ -33,7 +33,7 @@ def fake_make(in_tmp):
     p.chmod(0o755)
     os.environ["FAKE_LOG"] = str(in_tmp / "make.jsonl")
     yield str(p)
-    for k in ("FAKE_LOG", "FAKE_FAIL_P", "FAKE_SECONDS", "FAKE_NOT_REACHED_P", "FAKE_UNTESTED_P", "FAKE_UNTESTED"):
+    for k in ("FAKE_LOG", "FAKE_FAIL_P", "FAKE_SECONDS", "FAKE_NOT_REACHED_P", "FAKE_UNTESTED_P", "FAKE_UNTESTED", "FAKE_ELASTIC_P"):
         os.environ.pop(k, None)
 
 

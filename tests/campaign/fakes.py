@@ -42,6 +42,8 @@ if source is not None:
     if target == "triaxial":
         w.summary(yield_reached=kv["P"] != os.environ.get("FAKE_NOT_REACHED_P"),
                   yield_q_over_p=float(kv["P"]) / 1e4, yield_q_over_p_stderr=0.001,
+                  **({{"elastic_limit_q_over_p": float(kv["P"]) / 2e4, "elastic_limit_q_over_p_stderr": 0.0005}}
+                     if kv["P"] == os.environ.get("FAKE_ELASTIC_P") else {{}}),
                   outside_tested_range=os.environ.get("FAKE_UNTESTED", "") if kv["P"] == os.environ.get(
                       "FAKE_UNTESTED_P") else "")
     else:   # the checkpoint the next stage reads: other bytes at every build

@@ -198,6 +198,20 @@ def test_status_marks_a_line_outside_the_tested_range(fake_make, in_tmp):
     assert "3 done (1 outside the tested range)" in text
 
 
+def test_status_gives_the_elastic_limit_first_and_the_plateau_beside_it(fake_make, in_tmp):
+    """The elastic limit is the default yield point: a line whose product has one shows it, and
+    the q_T plateau's q/p (or that it was not reached) beside it; such a line is done either way."""
+    os.environ["FAKE_ELASTIC_P"] = "400"
+    camp = C.load(TINY)
+    sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
+    assert sts[4] == ("done", "elastic q/p = 0.0200 ± 0.0005, plateau q/p = 0.0400 ± 0.0010")
+    assert sts[3] == ("done", "q/p = 0.0800 ± 0.0010")     # a product without one: the plateau alone
+    os.environ["FAKE_NOT_REACHED_P"] = "400"
+    os.remove(camp.lines[4].node.product)
+    sts, _ = R.run(C.load(TINY), jobs=2, make=fake_make, log=lambda m: None)
+    assert sts[4] == ("done", "elastic q/p = 0.0200 ± 0.0005, plateau not reached")
+
+
 def _packing(path):
     from postprocess.contract.writer import RunWriter
     w = RunWriter(str(path), kind="packing", parameters={"N": 4, "seed": 1})

@@ -367,10 +367,20 @@ def failure(node):
 
 
 def yield_point(s):
-    """``(reached, q/p, its standard error)`` from a finished triaxial product's summary ``s``."""
+    """``(reached, q/p, its standard error)`` at the q_T plateau (the paper's yield point) from a
+    finished triaxial product's summary ``s``."""
     if "yield_q_over_p" not in s:
         return None, float("nan"), float("nan")
     return bool(s.get("yield_reached")), float(s["yield_q_over_p"]), float(s["yield_q_over_p_stderr"])
+
+
+def elastic_limit(s):
+    """``(q/p, its standard error)`` at the elastic limit (the default yield point, docs/yield.md)
+    from a finished triaxial product's summary ``s``, or None if it has none."""
+    r = s.get("elastic_limit_q_over_p")
+    if r is None or not np.isfinite(r):
+        return None
+    return float(r), float(s.get("elastic_limit_q_over_p_stderr", float("nan")))
 
 
 def product_summary(path):
@@ -436,9 +446,13 @@ def line_state(line):
             note = f"{UNTESTED_NOTE} " if schema.untested_reasons(s) else ""
         except Exception as e:  # noqa: BLE001
             return "failed", f"unreadable product {node.product}: {e}"
-        if reached is None:
+        el = elastic_limit(s)
+        if reached is None and el is None:
             return "plateau not reached", f"{note}no yield point recorded"
-        return ("done" if reached else "plateau not reached"), f"{note}q/p = {r:.4f} ± {se:.4f}"
+        plateau = "" if reached is None else (f"q/p = {r:.4f} ± {se:.4f}" if reached else "not reached")
+        if el is not None:   # the default yield point first, the paper's plateau beside it
+            plateau = f"elastic q/p = {el[0]:.4f} ± {el[1]:.4f}" + (f", plateau {plateau}" if plateau else "")
+        return ("done" if reached or el is not None else "plateau not reached"), f"{note}{plateau}"
     if st == "running":
         prog = live_progress(node.product + ".part") if os.path.exists(node.product + ".part") else None
         where = f" ε_q = {prog[0]:.4f}, q/p = {prog[1]:.4f}" if prog else " (confining)"

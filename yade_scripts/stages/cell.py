@@ -59,9 +59,9 @@ from yade_scripts.stages import states
 from yade_scripts.stages.skeleton import (
     TAG_PHASE,
     Instability,
-    Phase,
     RunControl,
     Stage,
+    StagePhase,
     at_first_tick,
     exit_status,
     input_checkpoint,
@@ -219,14 +219,13 @@ class CellConfig:
         return self
 
 
-class Compact(Phase):
+class Compact(StagePhase):
     """Uniform strain-rate contraction of the cell, throttled by max(0, 1 − p/p_cap)."""
 
     name = "compact"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
+        super().__init__(stage)
         self.start = stage.meta.setdefault("compact_start", int(self.O.iter))
 
     def tick(self):
@@ -255,14 +254,13 @@ class Compact(Phase):
         return f"φ={self.st.last_phi:.4f} p={units.kPa(self.st.last_p):.2f} kPa"
 
 
-class Hold(Phase):
+class Hold(StagePhase):
     """Each axis at −p_cap under the cell servo until the state is in equilibrium."""
 
     name = "hold"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
+        super().__init__(stage)
         self.start = stage.meta.setdefault("hold_start", int(self.O.iter))
         g = -self.cfg.p_cap
         stage.cell.drive(self.O, (True, True, True), (g, g, g))

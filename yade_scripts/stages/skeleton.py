@@ -151,6 +151,17 @@ class Phase:
         self.O.pause()
 
 
+class StagePhase(Phase):
+    """A phase of a stage object: ``self.st`` is the stage (its scene, walls, records, ``meta``),
+    ``self.cfg`` its configuration, and a tick comes every ``cfg.<every_from>`` steps."""
+
+    every_from = "tick_every"
+
+    def __init__(self, stage):
+        super().__init__(stage.O, every=getattr(stage.cfg, self.every_from))
+        self.st, self.cfg = stage, stage.cfg
+
+
 class Runner:
     """Run the phases of one stage with checkpoints and a progress line.
 

@@ -6,18 +6,16 @@ from __future__ import annotations
 import math
 
 from postprocess.contract import units
-from yade_scripts.stages.skeleton import Phase
+from yade_scripts.stages.skeleton import StagePhase
 
 
-class Compact(Phase):
+class Compact(StagePhase):
     """Phase 1: uniform strain-rate compaction until φ_target or p_cap."""
 
     name = "compact"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st = stage
-        self.cfg = stage.cfg
+        super().__init__(stage)
         # the jam test's window: (step, time, φ, p), in the bookkeeping a resume restores
         self.hist = stage.meta.setdefault("hist", [])
 
@@ -93,16 +91,11 @@ class Compact(Phase):
         return f"φ={self.st.last_phi:.4f}/{self.cfg.phi_target:g} p={units.kPa(self.st.last_p):.2f} kPa"
 
 
-class Relax(Phase):
+class Relax(StagePhase):
     """Phase 2: walls at rest (or a stress servo at p_cap) until the unbalanced force is
     below ``ub_tol``."""
 
     name = "relax"
-
-    def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st = stage
-        self.cfg = stage.cfg
 
     def setup(self):
         cfg = self.cfg

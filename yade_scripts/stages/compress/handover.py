@@ -9,10 +9,10 @@ import numpy as np
 
 from postprocess.contract import units
 from yade_scripts.scene import models
-from yade_scripts.stages.skeleton import Instability, Phase
+from yade_scripts.stages.skeleton import Instability, StagePhase
 
 
-class Load(Phase):
+class Load(StagePhase):
     """Hand-over 1: the walls load the settled heap with its gravity still on.
 
     All walls stress-controlled (the floor fixed while gravity acts); the top wall's goal
@@ -22,10 +22,6 @@ class Load(Phase):
     """
 
     name = "load"
-
-    def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
 
     def setup(self):
         m = self.st.meta
@@ -77,15 +73,11 @@ class Load(Phase):
         return f"p={units.kPa(self.st.last_p):.1f}/{units.kPa(self.cfg.p_handover):g} kPa"
 
 
-class Fade(Phase):
+class Fade(StagePhase):
     """Hand-over 2: gravity fades linearly to 0 over ``fade_steps`` under the wall servo at
     ``p_handover``; then the floor is released (all six walls stress-controlled)."""
 
     name = "fade"
-
-    def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
 
     def setup(self):
         self.start = self.st.meta.setdefault("fade_start", int(self.O.iter))
@@ -116,7 +108,7 @@ class Fade(Phase):
         return f"g={-self.st.newton.gravity[2]:.4g} m/s² p={units.kPa(self.st.last_p):.1f} kPa"
 
 
-class Hold(Phase):
+class Hold(StagePhase):
     """Isotropic stress servo at ``p_handover`` (all six walls) until the unbalanced force is
     below ``ub_tol`` and every wall stress is within ``servo_tol`` of the goal. ``densify``
     (the dense preparation) holds frictionless until φ_bulk ≥ ``phi_bulk_target`` first."""
@@ -124,8 +116,8 @@ class Hold(Phase):
     name = "hold"
 
     def __init__(self, stage, densify=False, name=None):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg, self.densify = stage, stage.cfg, densify
+        super().__init__(stage)
+        self.densify = densify
         if densify or name:
             self.name = name or "densify"     # the strain route's last hold is ``rehold``
 

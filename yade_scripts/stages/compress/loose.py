@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from postprocess.contract import units
-from yade_scripts.stages.skeleton import Phase
+from yade_scripts.stages.skeleton import StagePhase
 
 
 def dilation_factor(phi_bulk, phi):
@@ -60,14 +60,10 @@ def stir_velocities(n, speed, seed):
     return np.random.default_rng(seed).normal(0.0, speed, size=(n, 3))
 
 
-class Stir(Phase):
+class Stir(StagePhase):
     """Loose route 2: the dilated gas stirred by random velocities, walls at rest (module docstring)."""
 
     name = "stir"
-
-    def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
 
     def setup(self):
         st, cfg, m = self.st, self.cfg, self.st.meta

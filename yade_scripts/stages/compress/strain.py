@@ -27,20 +27,19 @@ import numpy as np
 
 from postprocess.contract import measures, units
 from yade_scripts.scene import models
-from yade_scripts.stages.skeleton import Phase
+from yade_scripts.stages.skeleton import StagePhase
 
 #: the lowest wall stress a geometric goal starts from [Pa] (a wall that lost its contacts)
 MIN_GOAL = 1e3
 
 
-class Strain(Phase):
+class Strain(StagePhase):
     """Strain route 1: the frictionless densification at a lateral strain ratio (module docstring)."""
 
     name = "strain"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
+        super().__init__(stage)
         self.ticks = 0
 
     def setup(self):
@@ -101,14 +100,10 @@ class Strain(Phase):
         return f"φ_bulk={phib:.4f}/{self.cfg.phi_bulk_target:g} p={units.kPa(self.st.last_p):.1f} kPa"
 
 
-class Isotropize(Phase):
+class Isotropize(StagePhase):
     """Strain route 2: μ restored, the goals ramped geometrically to ``p_handover`` (module docstring)."""
 
     name = "isotropize"
-
-    def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.tick_every)
-        self.st, self.cfg = stage, stage.cfg
 
     def setup(self):
         st, m = self.st, self.st.meta

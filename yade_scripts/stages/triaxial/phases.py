@@ -17,22 +17,23 @@ from postprocess.contract import units
 from postprocess.yieldpoint import peak as PK
 from yade_scripts.core.yadeenv import import_yade
 from yade_scripts.scene import models
-from yade_scripts.stages.skeleton import Instability, Phase
+from yade_scripts.stages.skeleton import Instability, StagePhase
 from yade_scripts.stages.triaxial.checks import check_energy, check_finite
 from yade_scripts.stages.triaxial.creep import CreepCheck
 from yade_scripts.stages.triaxial.records import pstats_add, pstats_summary
 from yade_scripts.stages.triaxial.schedule import rate_factor
 
 
-class Confine(Phase):
+class Confine(StagePhase):
     """Phase 1: the six walls stress-controlled at −P until the wall stresses and the
     unbalanced force settle."""
+
+    every_from = "control_every"
 
     name = "confine"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.control_every)
-        self.st, self.cfg = stage, stage.cfg
+        super().__init__(stage)
         self.err = float("inf")
         self.last_ub = float("nan")
         self.creep = CreepCheck(stage.O, stage.cfg, stage.meta, self.volume)
@@ -125,16 +126,17 @@ class Confine(Phase):
         return f"max |σ_ii − P|/P = {self.err:.3g}"
 
 
-class Shear(Phase):
+class Shear(StagePhase):
     """Phase 2: z strain-rate controlled, x and y at the lateral stress that holds p = P;
     records every ``record_strain``; stops at the q_T plateau, when it has peaked and keeps
     softening without one, or at the strain limit."""
 
+    every_from = "control_every"
+
     name = "shear"
 
     def __init__(self, stage):
-        super().__init__(stage.O, every=stage.cfg.control_every)
-        self.st, self.cfg = stage, stage.cfg
+        super().__init__(stage)
         # the parts of ``hook_seconds`` spent in the records and in the plateau checks [s]
         self.record_seconds = self.plateau_seconds = 0.0
 
