@@ -49,6 +49,8 @@ HELD_ENV = "CAMPAIGN_HELD_LOCK"
 
 #: largest JOBS accepted (a typo like JOBS=200 on a laptop is refused, not obeyed)
 MAX_JOBS = 64
+#: seconds the main thread waits for a build at a time (it then looks at the stop flag again)
+POLL = 0.5
 
 
 def make_dry_run(makeflags=None):
@@ -98,15 +100,16 @@ def _stop_on_signals(stop, procs, log):
     Returns the handlers replaced (``{signal: handler}``, empty from another thread), to restore.
     """
     def on_signal(signum, _frame):
-        if not stop.is_set():
-            log(f"runner: {signal.Signals(signum).name}: stopping the running builds "
-                f"(they checkpoint; rerun to finish)")
-        stop.set()
+        first = not stop.is_set()
+        stop.set()           # before the message: a print that fails must not keep the builds running
         for p in list(procs):
             try:
                 os.killpg(p.pid, signal.SIGTERM)
             except ProcessLookupError:
                 pass
+        if first:
+            log(f"runner: {signal.Signals(signum).name}: stopping the running builds "
+                f"(they checkpoint; rerun to finish)")
 
     old = {}
     if threading.current_thread() is threading.main_thread():
@@ -193,8 +196,10 @@ class _Walk:
             C.record_failure(node, why, None, log=recs[0].get("log"))
 
     def _collect(self):
-        """Wait for a running build to end and record its outcome."""
-        fin, _ = wait(list(self.running), return_when=FIRST_COMPLETED)
+        """Wait for a running build to end and record its outcome (None within ``POLL`` seconds:
+        a signal delivered to a worker thread runs its Python handler only once the main thread
+        wakes, so the main thread never sleeps long)."""
+        fin, _ = wait(list(self.running), timeout=POLL, return_when=FIRST_COMPLETED)
         for f in fin:
             node = self.running.pop(f)
             try:
