@@ -113,8 +113,10 @@ $(SETUP): tools/setup.sh
 
 setup: $(SETUP) ## install what is missing (apt: yade, python3-h5py, ...); idempotent
 
+##   TEST_JOBS  processes `make test` runs the test files on (pytest-xdist; 1: in this process) (default 2)
+TEST_JOBS ?= 2
 test: $(SETUP) ## run the test suite (YADE tests included; the N >= 2000 checks of several minutes: make test-long)
-	$(PY) -m pytest -q -m "not long" tests
+	$(PY) -m pytest -q -m "not long" $(if $(filter-out 1,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile) tests
 
 test-long: $(SETUP) ## run the N >= 2000 checks of several minutes (marked long; about 6 min here)
 	$(PY) -m pytest -q -m long tests

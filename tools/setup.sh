@@ -11,6 +11,7 @@
 set -euo pipefail
 APT_PACKAGES=(yade python3-venv python3-h5py python3-numpy python3-scipy python3-matplotlib python3-pytest make git
   slurmctld slurmd slurm-client  # slurm*: the local cluster the campaign tests submit to
+  python3-pytest-xdist  # make test runs its test files on two processes (TEST_JOBS)
   python3-statsmodels)  # weighted fits with parameter intervals: the locus statistics (docs/loci.md)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

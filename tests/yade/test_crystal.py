@@ -20,9 +20,10 @@ from yade_scripts.packing import crystal
 from yade_scripts.core import layout
 from yade_scripts.packing.check import PackingError
 
-#: the crystal test's shear: slow enough for a smooth peak, just past it (ε_q ≈ 5.6e-4)
+#: the crystal test's shear: slow enough for a smooth peak, just past it (ε_q ≈ 5.6e-4); no slow
+#: start (I = 1e-5 is quasi-static for the crystal from the first step: docs/own-packing.md)
 AS_IS = dict(P=100e3, inertial_number=1e-5, max_strain=1e-3, record_strain=5e-5, quiet=True,
-             preparation="none")
+             preparation="none", start_factor=1.0)
 
 
 @pytest.fixture(scope="module")
