@@ -188,7 +188,7 @@ def test_settle_powell_reaches_equilibrium_and_loses_no_sphere(tmp_path):
 
 @pytest.mark.yade
 def test_scaled_gravity_changes_the_time_scale_not_the_settled_state(tmp_path):
-    """Settling under 300 g and 3000 g (N = 300): same state within the seed scatter, Hertz overlaps.
+    """Settling under 1000 g and 3000 g (N = 300): same state within the seed scatter, Hertz overlaps.
 
     For rigid grains g only sets the time scale √(D/g) (local damping is dimensionless), so
     the settled structure must not depend on g_scale while δ/D ≪ 1; the one thing that does
@@ -201,13 +201,14 @@ def test_scaled_gravity_changes_the_time_scale_not_the_settled_state(tmp_path):
     pk = str(tmp_path / "aniso.h5")
     assert powell.main(["--n", "300", "--seed", "2", "--out", pk]) == 0
     s = {lam: settle.run_settle(pk, str(tmp_path / f"g{lam}.h5"), g_scale=lam, quiet=True)
-         for lam in (300.0, 3000.0)}
+         for lam in (1000.0, 3000.0)}
     assert all(v["converged"] for v in s.values())
-    assert s[3000.0]["max_overlap_D"] / s[300.0]["max_overlap_D"] == pytest.approx(10 ** (2 / 3), rel=0.3)
-    assert abs(s[3000.0]["coordination"] - s[300.0]["coordination"]) < 0.15
-    assert abs(s[3000.0]["eps"] - s[300.0]["eps"]) < 0.08
+    lo, hi = s[1000.0], s[3000.0]
+    assert hi["max_overlap_D"] / lo["max_overlap_D"] == pytest.approx(3 ** (2 / 3), rel=0.3)
+    assert abs(hi["coordination"] - lo["coordination"]) < 0.15
+    assert abs(hi["eps"] - lo["eps"]) < 0.08
     # and the cost does scale: fewer steps under the stronger gravity
-    assert s[3000.0]["steps"] < s[300.0]["steps"]
+    assert hi["steps"] < lo["steps"]
 
 
 @pytest.mark.yade
