@@ -332,3 +332,23 @@ STATES_TABLE = (
     Column("product", "1", "s", "the compressed product"),
     Column("command", "1", "s", "the command that makes it"),
 )
+
+#: the elastic limit's error bar and rate convergence (postprocess.elastic_error, docs/yield.md, "Error
+#: and rate"): one row per packing, pressure and I of the runs given, seeds pooled
+ELASTIC_ERROR = (
+    Column("packing", "1", "s", "packing: aniso | iso"),
+    Column("P_Pa", "Pa", "f", "confining and mean pressure of the shear"),
+    Column("inertial_number", "1", "f", "target inertial number I of the shear"),
+    Column("n_seeds", "1", "i", "runs (seeds) with an elastic limit"),
+    Column("seeds", "1", "s", "their seeds, space-separated"),
+    Column("q_over_p", "1", "f", "seed mean of the elastic limit's q/p"),
+    Column("q_over_p_sd", "1", "f", "seed-to-seed standard deviation of it (n − 1)"),
+    Column("q_over_p_se", "1", "f", "standard error of the seed mean: SD/√n"),
+    Column("rel_se_run_median", "1", "f", "median over the runs of a run's own relative standard error "
+           "(the bootstrap over its record noise, docs/yield.md)"),
+    Column("rel_se_run_max", "1", "f", "largest relative standard error of one run"),
+    Column("eps_q", "1", "f", "seed mean of the deviatoric strain at the elastic limit"),
+    Column("rate_change", "1", "f", "relative change of the seed mean from the next larger I of the same packing and "
+           "pressure: mean over the shared seeds of q/p(I)/q/p(I_larger) − 1 (NaN for the largest I)"),
+    Column("rate_change_se", "1", "f", "its standard error over the shared seeds (NaN with fewer than 2)"),
+)
