@@ -68,10 +68,14 @@ def _shear(p):
 
 
 def groups(rows):
-    """Rows grouped by (preparation, model, N, P, consolidation, rate): {key: [rows]} in first-seen order."""
+    """Rows grouped by (preparation, model, N, P, consolidation, rate): {key: [rows]} in first-seen order.
+
+    A ramp's rate is its steps per decade of p; a ramp of a fixed length (no steps per decade
+    recorded) is known by its length, so two such ramps of different lengths stay apart."""
     out = {}
     for r in rows:
-        key = (r["preparation"], r["model"], r["N"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"])
+        fixed = r["ramp_steps"] if not r["ramp_steps_per_decade"] else 0
+        key = (r["preparation"], r["model"], r["N"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"], fixed)
         out.setdefault(key, []).append(r)
     return out
 
@@ -87,13 +91,14 @@ def mean_se(values):
 def text(rows):
     """The seed means of every group as aligned lines (P in kPa)."""
     cols = STATE + STRENGTH
-    out = [f"{'prep':<12} {'P':>5} {'consol':<6} {'/dec':>6} {'n':>2} " + " ".join(f"{c[:12]:>15}" for c in cols)]
-    for (prep, model, N, P, cons, rate), rs in groups(rows).items():
+    out = [f"{'prep':<12} {'P':>5} {'consol':<6} {'/dec':>8} {'n':>2} " + " ".join(f"{c[:12]:>15}" for c in cols)]
+    for (prep, model, N, P, cons, rate, fixed), rs in groups(rows).items():
+        rate = rate or (f"{fixed} st" if fixed else 0)
         cells = []
         for c in cols:
             m, se = mean_se([r[c] for r in rs])
             cells.append(f"{m:>8.4f}±{se:<6.4f}" if np.isfinite(se) else f"{m:>15.4f}")
-        out.append(f"{prep:<12} {kPa(P):>5.0f} {cons:<6} {rate:>6} {len(rs):>2} " + " ".join(cells))
+        out.append(f"{prep:<12} {kPa(P):>5.0f} {cons:<6} {rate:>8} {len(rs):>2} " + " ".join(cells))
     return "\n".join(out)
 
 
