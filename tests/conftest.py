@@ -30,7 +30,19 @@ def _yade_available():
         return False, str(e)
 
 
+def _heavy_files_first(items):
+    """Files with a test marked ``slow`` first, then those with a ``yade`` test, each group in its
+    own order: ``make test`` runs files on two processes (pytest-xdist, ``--dist loadfile``, which
+    hands them out in this order), so the longest start first and none is left running alone at the end."""
+    rank = {}
+    for item in items:
+        r = 0 if "slow" in item.keywords else 1 if "yade" in item.keywords else 2
+        rank[item.path] = min(rank.get(item.path, 2), r)
+    items.sort(key=lambda item: rank[item.path])
+
+
 def pytest_collection_modifyitems(config, items):
+    _heavy_files_first(items)
     if not any("yade" in item.keywords for item in items):
         return
     ok, why = _yade_available()
