@@ -129,7 +129,7 @@ def yield_text(path):
 
 
 def elastic_text(s):
-    """The elastic limit of a summary in two lines (``""`` if it has none)."""
+    """The elastic limit of a summary in three lines (``""`` if it has none)."""
     method = s.get("elastic_limit_method")
     if method is None:
         return ""
@@ -139,7 +139,8 @@ def elastic_text(s):
     return (f"elastic limit (the yield point): q/p = {float(s['elastic_limit_q_over_p']):.4f} ± "
             f"{float(s['elastic_limit_q_over_p_stderr']):.4f} at ε_q = {float(s['elastic_limit_eps_q']):.2e} "
             f"(σ'_zz/σ'_lat = {float(s['elastic_limit_stress_ratio']):.4f})\n"
-            f"    method {method}: {EL.MEANING.get(kind, kind).format(level=level)}")
+            f"    method {method}: {EL.MEANING.get(kind, kind).format(level=level)}\n"
+            f"    ± is this run's record noise; the seed-to-seed scatter is larger (docs/yield.md, \"Error and rate\")")
 
 
 def main(argv=None):
