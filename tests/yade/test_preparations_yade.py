@@ -86,6 +86,8 @@ def test_loose_route_dilates_compacts_with_friction_and_holds(runs):
     # compaction raises it
     assert phi[0] < prm["loose_phi_bulk"] and phi[0] < phi[-1]
     assert prm["mu_compaction"] == 0.2 and prm["p_cap"] == 200e3
+    # the gas is stirred first by default (20 000 steps at 2 m/s rms), then still
+    assert re.match(r"stirred for 200\d\d steps at 2 m/s rms", s["stir_stop"]), s["stir_stop"]
     assert "jammed" in s["compact_stop"] or "creep limit" in s["compact_stop"]
     held = re.search(r"held at p = ([0-9.]+) kPa", s["hold_stop"])
     assert held and float(held[1]) == pytest.approx(200.0, rel=5e-3) and s["coordination_final"] > 3.5

@@ -77,7 +77,8 @@ class CompressConfig:
         Bulk solid fraction the loose route dilates the packing to before its compaction.
     loose_stir_steps, loose_stir_speed, loose_stir_seed : int, float, int
         Steps, rms velocity per component [m/s] and generator seed of the loose route's stirring
-        of the dilated gas (0 steps: not stirred).
+        of the dilated gas (0 steps: not stirred). The stir is what loosens the bulk: unstirred,
+        the dilated cube closes its alike gaps back to φ_bulk 0.631 (docs/preparations.md).
     """
 
     settled: str
@@ -134,8 +135,8 @@ class CompressConfig:
     strain_check_steps: int = 100
     iso_steps: int = 3000
     loose_phi_bulk: float = 0.55
-    loose_stir_steps: int = 0
-    loose_stir_speed: float = 0.5
+    loose_stir_steps: int = 20000
+    loose_stir_speed: float = 2.0
     loose_stir_seed: int = 1
 
     def __post_init__(self):

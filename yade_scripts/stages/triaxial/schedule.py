@@ -4,10 +4,10 @@ start's strain rate, and how long the shear takes to reach a strain (the creep c
 The fine records (:class:`yade_scripts.scene.fine.FineProbe`) are geometric in ε_q, each
 ``1 + fine_ratio`` times the last from ``fine_from`` on, taken at the control ticks (so one per
 tick where the ticks are coarser), until the regular record spacing ``record_strain`` is the
-finer (ε_q ≥ record_strain/fine_ratio). The slow start (docs/yield.md, "Rate") runs the shear
-at ``start_factor`` × its target rate up to ε_q = ``start_from`` and speeds up geometrically in
-ε_q (log ε̇ linear in log ε_q) to the target rate at ``start_to``: past the start-up transient
-and the elastic limit, the rest of the shear at the default rate.
+finer (ε_q ≥ record_strain/fine_ratio). The slow start (docs/yield.md, "Error and rate") runs
+the shear at ``start_factor`` × its target rate up to ε_q = ``start_from`` and speeds up
+geometrically in ε_q (log ε̇ linear in log ε_q) to the target rate at ``start_to``: past the
+start-up transient and the elastic limit, the rest of the shear at the default rate.
 """
 from __future__ import annotations
 
