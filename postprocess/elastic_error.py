@@ -2,7 +2,7 @@
 
     python -m postprocess.elastic_error results/loci_runs.csv [--out docs/figures/elastic_error.csv]
 
-One row per packing, pressure and inertial number I (seeds pooled): the seed mean of the elastic
+One row per packing, size, model, preparation, pressure and inertial number I (seeds pooled): the seed mean of the elastic
 limit's q/p (the default yield point, docs/yield.md), its seed-to-seed scatter, the runs' own
 relative standard errors (median and largest: the bootstrap over each record's noise), and the
 relative change of the mean from the next larger I, paired by seed. The table's columns are
@@ -22,13 +22,15 @@ from postprocess.contract.units import kPa
 
 
 def per_run(runs):
-    """``{(packing, P, I): {seed: (q/p, relative standard error, ε_q)}}`` of the runs with an elastic limit."""
+    """``{(packing, N, model, preparation, P, I): {seed: (q/p, relative standard error, ε_q)}}`` of
+    the runs with an elastic limit."""
     out = {}
     for i in range(len(runs["seed"])):
         p, q, qe = runs["p_elastic_Pa"][i], runs["q_elastic_Pa"][i], runs["q_elastic_err_Pa"][i]
         if not np.isfinite(q) or not p > 0:
             continue
-        key = (str(runs["packing"][i]), float(runs["P_Pa"][i]), float(runs["inertial_number"][i]))
+        key = (str(runs["packing"][i]), int(runs["N"][i]), str(runs["model"][i]), str(runs["compaction_end"][i]),
+               float(runs["P_Pa"][i]), float(runs["inertial_number"][i]))
         out.setdefault(key, {})[int(runs["seed"][i])] = (q / p, (qe / p) / (q / p), float(runs["eps_q_elastic"][i]))
     return out
 
@@ -46,14 +48,14 @@ def table(runs):
     """The :data:`~postprocess.contract.tables.ELASTIC_ERROR` columns from a loci runs table's columns."""
     groups = per_run(runs)
     rows = []
-    for key in sorted(groups, key=lambda k: (k[0], k[1], -k[2])):
+    for key in sorted(groups, key=lambda k: (*k[:5], -k[5])):
         g = groups[key]
         r = np.array([v[0] for v in g.values()])
         rel = np.array([v[1] for v in g.values()])
-        larger = [k for k in groups if k[:2] == key[:2] and k[2] > key[2]]
-        change = paired_change(g, groups[min(larger, key=lambda k: k[2])]) if larger else (float("nan"),) * 2
+        larger = [k for k in groups if k[:5] == key[:5] and k[5] > key[5]]
+        change = paired_change(g, groups[min(larger, key=lambda k: k[5])]) if larger else (float("nan"),) * 2
         sd = float(r.std(ddof=1)) if r.size > 1 else float("nan")
-        rows.append((key[0], key[1], key[2], r.size, " ".join(map(str, sorted(g))), float(r.mean()), sd,
+        rows.append((*key, r.size, " ".join(map(str, sorted(g))), float(r.mean()), sd,
                      sd / np.sqrt(r.size), float(np.median(rel)), float(rel.max()),
                      float(np.mean([v[2] for v in g.values()])), *change))
     names = [c.name for c in TBL.ELASTIC_ERROR]
@@ -63,12 +65,13 @@ def table(runs):
 
 def text(t):
     """The table as printed lines (kPa at this edge; per cent for the relative errors)."""
-    lines = [f"{'packing':<8}{'P kPa':>7}{'I':>8}{'n':>3}  {'q/p mean':>9}{'SD':>8}{'SE':>8}  "
+    lines = [f"{'packing':<8}{'N':>6} {'model':<7}{'preparation':<12}{'P kPa':>7}{'I':>8}{'n':>3}  {'q/p mean':>9}{'SD':>8}{'SE':>8}  "
              f"{'run rel SE median, max':>23}  {'ε_q':>9}  {'vs larger I':>15}"]
     for i in range(len(t["packing"])):
         ch = "" if not np.isfinite(t["rate_change"][i]) else \
             f"{100 * t['rate_change'][i]:+.1f} ± {100 * t['rate_change_se'][i]:.1f} %"
-        lines.append(f"{t['packing'][i]:<8}{kPa(t['P_Pa'][i]):>7.0f}{t['inertial_number'][i]:>8.0e}{t['n_seeds'][i]:>3}  "
+        lines.append(f"{t['packing'][i]:<8}{t['N'][i]:>6} {t['model'][i]:<7}{t['preparation'][i]:<12}"
+                     f"{kPa(t['P_Pa'][i]):>7.0f}{t['inertial_number'][i]:>8.0e}{t['n_seeds'][i]:>3}  "
                      f"{t['q_over_p'][i]:>9.4f}{t['q_over_p_sd'][i]:>8.4f}{t['q_over_p_se'][i]:>8.4f}  "
                      f"{100 * t['rel_se_run_median'][i]:>10.2f} %, {100 * t['rel_se_run_max'][i]:.2f} %  "
                      f"{t['eps_q'][i]:>9.2e}  {ch:>15}")

@@ -337,6 +337,10 @@ STATES_TABLE = (
 #: and rate"): one row per packing, pressure and I of the runs given, seeds pooled
 ELASTIC_ERROR = (
     Column("packing", "1", "s", "packing: aniso | iso"),
+    Column("N", "1", "i", "number of spheres"),
+    Column("model", "1", "s", "contact model: hertz | linear"),
+    Column("preparation", "1", "s", "the named preparation of the compressed state (PREPARATION; the loci "
+           "runs' compaction_end)"),
     Column("P_Pa", "Pa", "f", "confining and mean pressure of the shear"),
     Column("inertial_number", "1", "f", "target inertial number I of the shear"),
     Column("n_seeds", "1", "i", "runs (seeds) with an elastic limit"),
@@ -349,6 +353,7 @@ ELASTIC_ERROR = (
     Column("rel_se_run_max", "1", "f", "largest relative standard error of one run"),
     Column("eps_q", "1", "f", "seed mean of the deviatoric strain at the elastic limit"),
     Column("rate_change", "1", "f", "relative change of the seed mean from the next larger I of the same packing and "
-           "pressure: mean over the shared seeds of q/p(I)/q/p(I_larger) − 1 (NaN for the largest I)"),
+           "pressure (and N, model, preparation): mean over the shared seeds of q/p(I)/q/p(I_larger) − 1 (NaN for "
+           "the largest I)"),
     Column("rate_change_se", "1", "f", "its standard error over the shared seeds (NaN with fewer than 2)"),
 )

@@ -19,7 +19,7 @@ def _runs(rows):
 
 def _row(packing, P, I, seed, qp, rel_se, p=None):
     p = P if p is None else p
-    return {"packing": packing, "P_Pa": P, "inertial_number": I, "seed": seed, "p_elastic_Pa": p,
+    return {"packing": packing, "N": 2000, "model": "hertz", "compaction_end": "handover", "P_Pa": P, "inertial_number": I, "seed": seed, "p_elastic_Pa": p,
             "q_elastic_Pa": qp * p, "q_elastic_err_Pa": rel_se * qp * p, "eps_q_elastic": 1e-3}
 
 
@@ -53,7 +53,7 @@ def test_main_writes_the_table_and_refuses_a_table_without_elastic_limits(tmp_pa
     out = tmp_path / "elastic_error.csv"
     assert EE.main([str(runs), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "aniso       800   1e-03  2     0.1150" in printed
+    assert "aniso     2000 hertz  handover        800   1e-03  2     0.1150" in printed
     with open(out) as fh:
         got = list(csv.DictReader(fh))
     assert [r["packing"] for r in got] == ["aniso", "aniso", "iso", "iso"] and got[0]["n_seeds"] == "2"
