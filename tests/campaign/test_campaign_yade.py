@@ -106,14 +106,12 @@ def killed_lab(tmp_path_factory):
                             if n.kind != "triaxial")
             running = []
             for ln, line in camp.lines.items():
-                part = line.node.product + ".part"
-                prog = None if preparing or not os.path.exists(part) else C.live_progress(part)
-                if prog and 0.003 < prog[0] < 0.03:
-                    # the status reads the .part again: a read that meets the writer mid-flush
-                    # finds no record (its text then says "confining"); look again
-                    text = C.line_state(line)[1]
-                    if "ε_q =" in text:
-                        running.append((ln, text))
+                # one read of the live .part a look, the status's own (a read that meets the
+                # writer mid-flush finds no record: its text then says "confining")
+                text = "" if preparing or not os.path.exists(line.node.product + ".part") else C.line_state(line)[1]
+                eq = re.match(r"ε_q = ([0-9.]+), q/p", text)
+                if eq and 0.003 < float(eq[1]) < 0.03:
+                    running.append((ln, text))
             last = {ln: ("running", t) for ln, t in running}
             if running and not preparing:
                 seen = running[0]

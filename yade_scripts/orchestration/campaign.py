@@ -394,16 +394,25 @@ def product_summary(path):
 UNTESTED_NOTE = "(outside tested range)"
 
 
+#: reads of a live ``.part`` before it is taken to have no record yet, and the pause between them [s]
+#: (a read that meets the writer flushing fails; the next one, a moment later, does not)
+LIVE_TRIES, LIVE_RETRY_SECONDS = 3, 0.05
+
+
 def live_progress(part):
     """``(ε_q, q/p)`` at the last record of a ``.part`` file being written, or None.
 
     Needs ``HDF5_USE_FILE_LOCKING=FALSE`` in the environment when the file is opened (the
     writer holds it open; HDF5 reads the variable at each open); :func:`main` sets it.
     """
-    try:
-        c = load_triaxial(part, require_kind=False)
-    except Exception:  # noqa: BLE001 - a file in its first second has no records yet
-        return None
+    for attempt in range(LIVE_TRIES):
+        try:
+            c = load_triaxial(part, require_kind=False)
+            break
+        except Exception:  # noqa: BLE001 - no records yet, or a read that met the writer mid-flush
+            if attempt == LIVE_TRIES - 1:
+                return None
+            time.sleep(LIVE_RETRY_SECONDS)
     eq, q, p = (np.atleast_1d(v) for v in (c.eps_q, c.q, c.p))  # one record reads as scalars
     if eq.size == 0:
         return None
