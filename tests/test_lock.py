@@ -34,6 +34,11 @@ except LockBusy as e:
 """
 
 
+#: seconds the first process holds the lock: longer than the second one takes to start and reach
+#: the lock on a loaded machine (1 s was not, under make test's two processes and a campaign)
+HOLD = 4.0
+
+
 def _spawn(tmp_path, product, hold, mode, hdf5_locking):
     script = tmp_path / "holder.py"
     script.write_text(HOLDER.format(root=ROOT))
@@ -59,7 +64,7 @@ def _wait_for(path, seconds=30):
 
 @pytest.mark.parametrize("hdf5_locking", [True, False], ids=["hdf5-locking", "HDF5_USE_FILE_LOCKING=FALSE"])
 def test_second_runner_waits_and_the_builds_do_not_overlap(tmp_path, hdf5_locking):
-    product, a, b = _holder_and_second(tmp_path, 1.0, "wait", hdf5_locking)
+    product, a, b = _holder_and_second(tmp_path, HOLD, "wait", hdf5_locking)
     out_a, out_b = a.communicate(timeout=60), b.communicate(timeout=60)
     assert a.returncode == 0 and b.returncode == 0, (out_a, out_b)
     assert f"lock: waiting: {product} is being built by host {socket.gethostname()}, pid {a.pid}" in out_b[1]
@@ -70,7 +75,7 @@ def test_second_runner_waits_and_the_builds_do_not_overlap(tmp_path, hdf5_lockin
 
 @pytest.mark.parametrize("hdf5_locking", [True, False], ids=["hdf5-locking", "HDF5_USE_FILE_LOCKING=FALSE"])
 def test_second_runner_fails_clearly_without_wait(tmp_path, hdf5_locking):
-    product, a, b = _holder_and_second(tmp_path, 1.5, "nowait", hdf5_locking)
+    product, a, b = _holder_and_second(tmp_path, HOLD, "nowait", hdf5_locking)
     _, err = b.communicate(timeout=60)
     a.communicate(timeout=60)
     assert b.returncode == 3
