@@ -134,6 +134,15 @@ def test_a_page_is_at_most_400_lines(page):
     assert n <= MAX_LINES, f"{page} has {n} lines (at most {MAX_LINES}): split it by topic"
 
 
+#: the README a newcomer reads in two minutes (emcee's, freud's and MDAnalysis's are 2-5 k)
+README_MAX_CHARACTERS = 8000
+
+
+def test_the_readme_is_at_most_8000_characters():
+    n = len(read("README.md"))
+    assert n <= README_MAX_CHARACTERS, f"README.md has {n} characters (at most {README_MAX_CHARACTERS})"
+
+
 @pytest.mark.parametrize("page", PAGES)
 def test_a_page_names_no_commit_time_or_session(page):
     text = read(page)
