@@ -402,8 +402,9 @@ LIVE_TRIES, LIVE_RETRY_SECONDS = 3, 0.05
 def live_progress(part):
     """``(ε_q, q/p)`` at the last record of a ``.part`` file being written, or None.
 
-    Needs ``HDF5_USE_FILE_LOCKING=FALSE`` in the environment when the file is opened (the
-    writer holds it open; HDF5 reads the variable at each open); :func:`main` sets it.
+    The file is read without HDF5 file locking (:func:`postprocess.contract.h5md.open_h5`), so the
+    writer holding it open is neither blocked nor blocks; a read that meets the writer mid-flush
+    fails and is tried again, :data:`LIVE_TRIES` times in all.
     """
     for attempt in range(LIVE_TRIES):
         try:

@@ -196,9 +196,10 @@ class _Walk:
             C.record_failure(node, why, None, log=recs[0].get("log"))
 
     def _collect(self):
-        """Wait for a running build to end and record its outcome (None within ``POLL`` seconds:
-        a signal delivered to a worker thread runs its Python handler only once the main thread
-        wakes, so the main thread never sleeps long)."""
+        """Wait up to ``POLL`` seconds for a running build to end and record its outcome.
+
+        The wait is short because a signal taken by a worker thread runs its Python handler only
+        once the main thread wakes."""
         fin, _ = wait(list(self.running), timeout=POLL, return_when=FIRST_COMPLETED)
         for f in fin:
             node = self.running.pop(f)
