@@ -65,13 +65,13 @@ def table(runs):
 
 def text(t):
     """The table as printed lines (kPa at this edge; per cent for the relative errors)."""
-    lines = [f"{'packing':<8}{'N':>6} {'model':<7}{'preparation':<12}{'P kPa':>7}{'I':>8}{'n':>3}  {'q/p mean':>9}{'SD':>8}{'SE':>8}  "
+    lines = [f"{'packing':<8}{'N':>6} {'model':<7}{'preparation':<12}{'P kPa':>7}{'I':>9}{'n':>3}  {'q/p mean':>9}{'SD':>8}{'SE':>8}  "
              f"{'run rel SE median, max':>23}  {'ε_q':>9}  {'vs larger I':>15}"]
     for i in range(len(t["packing"])):
         ch = "" if not np.isfinite(t["rate_change"][i]) else \
             f"{100 * t['rate_change'][i]:+.1f} ± {100 * t['rate_change_se'][i]:.1f} %"
         lines.append(f"{t['packing'][i]:<8}{t['N'][i]:>6} {t['model'][i]:<7}{t['preparation'][i]:<12}"
-                     f"{kPa(t['P_Pa'][i]):>7.0f}{t['inertial_number'][i]:>8.0e}{t['n_seeds'][i]:>3}  "
+                     f"{kPa(t['P_Pa'][i]):>7.0f}{t['inertial_number'][i]:>9.2g}{t['n_seeds'][i]:>3}  "
                      f"{t['q_over_p'][i]:>9.4f}{t['q_over_p_sd'][i]:>8.4f}{t['q_over_p_se'][i]:>8.4f}  "
                      f"{100 * t['rel_se_run_median'][i]:>10.2f} %, {100 * t['rel_se_run_max'][i]:.2f} %  "
                      f"{t['eps_q'][i]:>9.2e}  {ch:>15}")

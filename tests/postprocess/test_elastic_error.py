@@ -53,7 +53,7 @@ def test_main_writes_the_table_and_refuses_a_table_without_elastic_limits(tmp_pa
     out = tmp_path / "elastic_error.csv"
     assert EE.main([str(runs), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "aniso     2000 hertz  handover        800   1e-03  2     0.1150" in printed
+    assert "aniso     2000 hertz  handover        800    0.001  2     0.1150" in printed
     with open(out) as fh:
         got = list(csv.DictReader(fh))
     assert [r["packing"] for r in got] == ["aniso", "aniso", "iso", "iso"] and got[0]["n_seeds"] == "2"
