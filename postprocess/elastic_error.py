@@ -2,9 +2,9 @@
 
     python -m postprocess.elastic_error results/loci_runs.csv [--out docs/figures/elastic_error.csv]
 
-One row per packing, size, model, preparation, pressure and inertial number I (seeds pooled): the seed mean of the elastic
-limit's q/p (the default yield point, docs/yield.md), its seed-to-seed scatter, the runs' own
-relative standard errors (median and largest: the bootstrap over each record's noise), and the
+One row per packing, size, model, preparation (compaction_end), pressure and inertial number I
+(seeds pooled): the seed mean of the elastic limit's q/p (the default yield point, docs/yield.md),
+its seed-to-seed scatter, the runs' own relative standard errors (median and largest: the bootstrap over each record's noise), and the
 relative change of the mean from the next larger I, paired by seed. The table's columns are
 :data:`postprocess.contract.tables.ELASTIC_ERROR`; ``yade_scripts/tables/elastic.table`` is the
 campaign it was made for.
@@ -22,15 +22,15 @@ from postprocess.contract.units import kPa
 
 
 def per_run(runs):
-    """``{(packing, N, model, preparation, P, I): {seed: (q/p, relative standard error, ε_q)}}`` of
-    the runs with an elastic limit."""
+    """``{key: {seed: (q/p, relative standard error, ε_q)}}`` of the runs with an elastic limit, the
+    key their values of :data:`~postprocess.contract.tables.ELASTIC_ERROR_KEYS` (I last)."""
     out = {}
+    keys = {k: runs[k].tolist() for k in TBL.ELASTIC_ERROR_KEYS}    # Python scalars: hashable, printable
     for i in range(len(runs["seed"])):
         p, q, qe = runs["p_elastic_Pa"][i], runs["q_elastic_Pa"][i], runs["q_elastic_err_Pa"][i]
         if not np.isfinite(q) or not p > 0:
             continue
-        key = (str(runs["packing"][i]), int(runs["N"][i]), str(runs["model"][i]), str(runs["compaction_end"][i]),
-               float(runs["P_Pa"][i]), float(runs["inertial_number"][i]))
+        key = tuple(keys[k][i] for k in TBL.ELASTIC_ERROR_KEYS)
         out.setdefault(key, {})[int(runs["seed"][i])] = (q / p, (qe / p) / (q / p), float(runs["eps_q_elastic"][i]))
     return out
 
@@ -70,7 +70,7 @@ def text(t):
     for i in range(len(t["packing"])):
         ch = "" if not np.isfinite(t["rate_change"][i]) else \
             f"{100 * t['rate_change'][i]:+.1f} ± {100 * t['rate_change_se'][i]:.1f} %"
-        lines.append(f"{t['packing'][i]:<8}{t['N'][i]:>6} {t['model'][i]:<7}{t['preparation'][i]:<12}"
+        lines.append(f"{t['packing'][i]:<8}{t['N'][i]:>6} {t['model'][i]:<7}{t['compaction_end'][i]:<12}"
                      f"{kPa(t['P_Pa'][i]):>7.0f}{t['inertial_number'][i]:>9.2g}{t['n_seeds'][i]:>3}  "
                      f"{t['q_over_p'][i]:>9.4f}{t['q_over_p_sd'][i]:>8.4f}{t['q_over_p_se'][i]:>8.4f}  "
                      f"{100 * t['rel_se_run_median'][i]:>10.2f} %, {100 * t['rel_se_run_max'][i]:.2f} %  "

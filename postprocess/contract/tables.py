@@ -333,16 +333,11 @@ STATES_TABLE = (
     Column("command", "1", "s", "the command that makes it"),
 )
 
+#: the loci runs' columns that key a row of ELASTIC_ERROR (the shear's inertial number last)
+ELASTIC_ERROR_KEYS = ("packing", "N", "model", "compaction_end", "P_Pa", "inertial_number")
 #: the elastic limit's error bar and rate convergence (postprocess.elastic_error, docs/yield.md, "Error
-#: and rate"): one row per packing, pressure and I of the runs given, seeds pooled
-ELASTIC_ERROR = (
-    Column("packing", "1", "s", "packing: aniso | iso"),
-    Column("N", "1", "i", "number of spheres"),
-    Column("model", "1", "s", "contact model: hertz | linear"),
-    Column("preparation", "1", "s", "the named preparation of the compressed state (PREPARATION; the loci "
-           "runs' compaction_end)"),
-    Column("P_Pa", "Pa", "f", "confining and mean pressure of the shear"),
-    Column("inertial_number", "1", "f", "target inertial number I of the shear"),
+#: and rate"): one row per ELASTIC_ERROR_KEYS of the runs given, seeds pooled
+ELASTIC_ERROR = tuple(next(c for c in _SWEEP if c.name == k) for k in ELASTIC_ERROR_KEYS) + (
     Column("n_seeds", "1", "i", "runs (seeds) with an elastic limit"),
     Column("seeds", "1", "s", "their seeds, space-separated"),
     Column("q_over_p", "1", "f", "seed mean of the elastic limit's q/p"),
@@ -352,8 +347,8 @@ ELASTIC_ERROR = (
            "(the bootstrap over its record noise, docs/yield.md)"),
     Column("rel_se_run_max", "1", "f", "largest relative standard error of one run"),
     Column("eps_q", "1", "f", "seed mean of the deviatoric strain at the elastic limit"),
-    Column("rate_change", "1", "f", "relative change of the seed mean from the next larger I of the same packing and "
-           "pressure (and N, model, preparation): mean over the shared seeds of q/p(I)/q/p(I_larger) − 1 (NaN for "
+    Column("rate_change", "1", "f", "relative change of the seed mean from the next larger I of the same other keys: "
+           "mean over the shared seeds of q/p(I)/q/p(I_larger) − 1 (NaN for "
            "the largest I)"),
     Column("rate_change_se", "1", "f", "its standard error over the shared seeds (NaN with fewer than 2)"),
 )
