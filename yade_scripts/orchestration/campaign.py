@@ -460,9 +460,10 @@ def line_state(line):
         if reached is None and el is None:
             return "plateau not reached", f"{note}no yield point recorded"
         plateau = "" if reached is None else (f"q/p = {r:.4f} ± {se:.4f}" if reached else "not reached")
-        if el is not None:   # the default yield point first, the paper's plateau beside it
-            plateau = f"elastic q/p = {el[0]:.4f} ± {el[1]:.4f}" + (f", plateau {plateau}" if plateau else "")
-        return ("done" if reached or el is not None else "plateau not reached"), f"{note}{plateau}"
+        if el is None:
+            return ("done" if reached else "plateau not reached"), f"{note}{plateau}"
+        # the default yield point first, the paper's plateau beside it
+        return "done", f"{note}elastic q/p = {el[0]:.4f} ± {el[1]:.4f}" + (f", plateau {plateau}" if plateau else "")
     if st == "running":
         prog = live_progress(node.product + ".part") if os.path.exists(node.product + ".part") else None
         where = f" ε_q = {prog[0]:.4f}, q/p = {prog[1]:.4f}" if prog else " (confining)"
