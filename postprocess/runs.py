@@ -62,6 +62,8 @@ class TriaxialCurves:
     summary : dict
         ``/summary`` attributes of the product (the stage's results: yield point, the peak
         of the control ticks ``peak_q_over_p``, ...), empty if none.
+    fine : dict or None
+        The shear's fine records (:func:`fine_records`), None if the product has none.
     """
 
     path: str
@@ -77,6 +79,7 @@ class TriaxialCurves:
     p_contact: np.ndarray | None = None
     series: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
+    fine: dict | None = None
 
     # ratios of Figs. 5–7 (normalised by the wall p)
     @property
@@ -168,6 +171,7 @@ def load_triaxial(path, require_kind=True):
                                                          "stress_contact") if run.has(n)]
         wanted += [n for n in _EXTRA if run.has(n)]
         data = {n: run.series(n) for n in dict.fromkeys(wanted)}
+        fine = fine_records(run)
     # common steps: what every series used here recorded
     steps = None
     for n in ("strain", stress_name):
@@ -194,9 +198,37 @@ def load_triaxial(path, require_kind=True):
         q_T=C.deviator_q(aligned["stress_tangential"]) if "stress_tangential" in aligned else None,
         p_contact=C.mean_pressure(aligned["stress_contact"]) if "stress_contact" in aligned else None,
         series={n: aligned[n] for n in _EXTRA if n in aligned},
-        summary=summ,
+        summary=summ, fine=fine,
     )
     return curves
+
+
+#: the fine series the elastic limit reads (yade_scripts/scene/fine.py writes them)
+FINE_NEEDED = ("fine_strain", "fine_stress", "fine_friction_dissipation")
+
+
+def fine_records(run):
+    """The shear's fine records of an open product ``run``, as the elastic limit reads them
+    (:func:`postprocess.yieldpoint.elastic.product_limit`'s arguments), or None if it has none.
+
+    Returns
+    -------
+    dict or None
+        ``eps_q`` [1], ``q``, ``p`` [Pa] (the paper's q, compression-positive p), ``time`` [s],
+        ``dissipation`` [J] since the shear started, ``volume`` [m³] (the box at the shear's
+        start, ``box_size``'s first record, strained by ``fine_strain``) and
+        ``sliding_interior`` [1] (NaN where not recorded).
+    """
+    if not all(run.has(n) for n in FINE_NEEDED) or not run.has("box_size"):
+        return None
+    _, t, strain = run.series("fine_strain")
+    sig, D = run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2]
+    L0 = np.asarray(run.series("box_size")[2][0], float)
+    si = run.series("fine_sliding_interior")[2] if run.has("fine_sliding_interior") else np.full(len(t), np.nan)
+    return {"eps_q": C.deviatoric_strain(strain), "q": C.deviator_q(sig), "p": C.mean_pressure(sig),
+            "time": np.asarray(t, float), "dissipation": np.asarray(D, float),
+            "volume": np.prod(L0 * np.exp(np.asarray(strain, float)), axis=-1),
+            "sliding_interior": np.asarray(si, float)}
 
 
 def find_triaxial(root=RUNS_DIR, pattern=TRIAXIAL_GLOB):

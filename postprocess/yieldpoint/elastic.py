@@ -10,11 +10,14 @@ mean; p = −tr σ/3) at which an *irreversibility indicator* first reaches a st
 good:
 
 ``"dissipation"`` (the default, level 1e-4)
-    The excess frictional dissipation W_ex = (D − D_0)/(p V) − (b_0 + r_0 t) reaches ``level``:
+    The excess frictional dissipation W_ex = (D − D_0)/(p V) − w_c (t − t_0) reaches ``level``:
     D the energy dissipated by contact sliding since the shear started [J], V the sample's
-    volume, r_0 t a baseline of the confined state's creep fitted *per unit time* over the
-    first records (ε_q ≤ ``fit_max``; without ``time``, per unit strain). An integral of the
-    dissipation rate, zero for an elastic response, with no stiffness to fit.
+    volume, w_c the confined state's creep rate measured at rest before the shear
+    (``creep_rate`` [1/s], the confinement's hold: yade_scripts/stages/triaxial/creep.py).
+    An integral of the dissipation rate, zero for an elastic response, with no stiffness to
+    fit. No baseline is fitted on the shear's own first records: such a fit takes part of
+    the shear's dissipation for creep, by an amount that depends on the strain rate there
+    (docs/yield.md, "Error and rate").
 ``"offset"``
     Offset yield, as for metals: ε_q^p = ε_q − (q − q_0)/G_0 reaches ``level`` (default 1e-4),
     G_0 the least-squares initial tangent dq/dε_q over ε_q ≤ ``fit_max`` (the records' first
@@ -154,13 +157,7 @@ def indicator(method, rec, fit):
         return (x - (q - a) / G0 if G0 > 0 else None), {"G0": G0, "q0": a}
     if method == "dissipation":
         w = (rec["dissipation"] - rec["dissipation"][0]) / (p * rec["volume"])
-        clock = rec.get("time")
-        if clock is not None:
-            # the confined state's sliding goes on in time, whatever the strain rate
-            b0, r0 = linfit(clock[fit], w[fit])
-            return w - b0 - r0 * clock, {"r0_per_s": r0}
-        b0, r0 = linfit(x[fit], w[fit])
-        return w - b0 - r0 * x, {"r0": r0}
+        return w - rec.get("creep", 0.0), {}
     s0 = float(np.mean(rec["sliding"][fit]))
     return rec["sliding"] - s0, {"s0": s0}
 
@@ -219,7 +216,7 @@ def bootstrap(method, rec, fit, level, window, n_boot, seed):
 # ------------------------------------------------------------------------------------------
 # the measure
 # ------------------------------------------------------------------------------------------
-def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, max_strain):
+def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, creep_rate, max_strain):
     """The record as a dict of float arrays, checked and cut at ``max_strain`` (see :func:`elastic_limit`)."""
     x = np.asarray(eps_q, float)
     if x.ndim != 1:
@@ -230,8 +227,13 @@ def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, max_
             raise ValueError("method 'dissipation' needs dissipation [J] and volume [m³]")
         rec["dissipation"] = np.asarray(dissipation, float)
         rec["volume"] = np.broadcast_to(np.asarray(volume, float), x.shape).astype(float)
-        if time is not None:
-            rec["time"] = np.asarray(time, float)
+        if not (np.isfinite(creep_rate) and creep_rate >= 0):
+            raise ValueError(f"creep_rate={creep_rate!r} [1/s]: must be finite and ≥ 0 (0: no creep)")
+        if creep_rate:
+            if time is None:
+                raise ValueError("creep_rate > 0 needs the records' time [s]")
+            t = np.asarray(time, float)
+            rec["creep"] = creep_rate * (t - (t[0] if t.size else 0.0))     # W / (p V) since the first record
     if method == "sliding":
         if sliding is None:
             raise ValueError("method 'sliding' needs the sliding fraction")
@@ -256,7 +258,7 @@ def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, max_
 
 
 def elastic_limit(eps_q, q, p, method=DEFAULT_METHOD, level=None, dissipation=None, sliding=None, volume=None,
-                  time=None, fit_max=1e-4, min_fit=4, window=9, n_boot=200, seed=0, max_strain=None):
+                  time=None, creep_rate=0.0, fit_max=1e-4, min_fit=4, window=9, n_boot=200, seed=0, max_strain=None):
     """The elastic limit of a shear record: q/p where its irreversibility indicator reaches ``level``.
 
     Parameters
@@ -276,10 +278,13 @@ def elastic_limit(eps_q, q, p, method=DEFAULT_METHOD, level=None, dissipation=No
     volume : float or array_like, optional
         Sample volume [m³] (``dissipation``).
     time : array_like, shape (n,), optional
-        Time of the records [s] (``dissipation``): the creep baseline per unit time (needed when
-        the strain rate varies, a slow start); without it, per unit strain.
+        Time of the records [s] (``dissipation`` with a ``creep_rate``).
+    creep_rate : float
+        The confined state's creep w_c [1/s]: its dissipation rate over p V, measured at rest
+        before the shear (``dissipation``; 0: none). Subtracted in time, whatever the strain rate.
     fit_max : float
-        The baseline (b_0, r_0; G_0; s_0) is fitted over the records at ε_q ≤ ``fit_max``.
+        The baseline (G_0; s_0) is fitted over the records at ε_q ≤ ``fit_max``; the records
+        there are the shear's first strains, which every method needs.
     min_fit : int
         Fewest records the baseline may be fitted on.
     window : int
@@ -312,7 +317,7 @@ def elastic_limit(eps_q, q, p, method=DEFAULT_METHOD, level=None, dissipation=No
     level = DEFAULT_LEVEL[method] if level is None else float(level)
     if not level > 0:
         raise ValueError(f"level={level!r}: must be > 0")
-    rec = checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, max_strain)
+    rec = checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, creep_rate, max_strain)
     x, tag = rec["x"], f"{method}:{level:g}"
     fit = np.nonzero(x <= fit_max)[0]
     if fit.size < min_fit:
@@ -425,13 +430,13 @@ SUMMARY_KEYS = ("elastic_limit_q_over_p", "elastic_limit_q_over_p_stderr", "elas
                 "elastic_limit_p", "elastic_limit_q")
 
 
-def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None, n_boot=200):
+def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None, n_boot=200, creep_rate=0.0):
     """The elastic limit a triaxial product reports from its fine records.
 
     The first sliding of the interior contacts (:func:`first_sliding`) where the product
     records it (a crystal: ``fine_sliding_interior`` finite), else the default measure
-    (:func:`elastic_limit`, ``dissipation:1e-4`` with the creep baseline per unit time) on the
-    records whose dissipation was counted (to ``energy_to``) and whose strain increases.
+    (:func:`elastic_limit`, ``dissipation:1e-4`` net of the confined creep ``creep_rate``) on
+    the records whose dissipation was counted (to ``energy_to``) and whose strain increases.
 
     Parameters
     ----------
@@ -442,6 +447,8 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
         Their interior contacts' sliding fraction (NaN where not recorded).
     n_boot : int
         Surrogate records of the bootstrap.
+    creep_rate : float
+        The confined state's creep [1/s] (:func:`elastic_limit`; the stage's hold measures it).
 
     Returns
     -------
@@ -457,7 +464,22 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
     if np.any(np.isfinite(si)):
         return first_sliding(x, q, p, si)
     k = product_rows(x, D)
-    return elastic_limit(x[k], q[k], p[k], dissipation=D[k], volume=V[k], time=t[k], n_boot=n_boot)
+    return elastic_limit(x[k], q[k], p[k], dissipation=D[k], volume=V[k], time=t[k], creep_rate=creep_rate,
+                         n_boot=n_boot)
+
+
+def creep_rate(share, t_ref, level=DEFAULT_LEVEL["dissipation"]):
+    """The confined creep w_c [1/s] from the confinement hold's last reading: its ``share`` of
+    ``level`` over the reference time ``t_ref`` [s] (yade_scripts/stages/triaxial/creep.py
+    writes both, ``confine_creep_share`` and ``confine_creep_t_ref``); 0 if either is missing."""
+    if share is None or t_ref is None or not np.isfinite(float(share)) or not float(t_ref) > 0:
+        return 0.0
+    return float(share) * float(level) / float(t_ref)
+
+
+def summary_creep_rate(summary):
+    """:func:`creep_rate` of a product's ``/summary``."""
+    return creep_rate(summary.get("confine_creep_share"), summary.get("confine_creep_t_ref"))
 
 
 def product_rows(eps_q, dissipation):
@@ -470,11 +492,12 @@ def product_rows(eps_q, dissipation):
     return idx[x[idx] > before]
 
 
-def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None, fit_max=1e-4, min_fit=4):
+def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None, fit_max=1e-4, min_fit=4,
+                   creep_rate=0.0):
     """Whether the indicator :func:`product_limit` reads has reached its level at some record, unsmoothed.
 
     The first sliding: some interior contact slides. The excess dissipation: its raw value (no
-    running quadratic; the creep baseline per unit time fitted as :func:`indicator` does) reaches
+    running quadratic; net of the confined creep as :func:`indicator` takes it) reaches
     ``DEFAULT_LEVEL["dissipation"]``. A few array operations, where :func:`product_limit` smooths
     and bootstraps: a running shear asks this at every fine record and measures the limit every
     few records once it is True (yade_scripts/stages/triaxial/fine_records.py).
@@ -486,9 +509,11 @@ def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None
     sliding_interior : array_like, shape (n,), optional
         As :func:`product_limit`.
     fit_max : float
-        The baseline's records: ε_q ≤ ``fit_max`` [1].
+        The shear's first records: ε_q ≤ ``fit_max`` [1].
     min_fit : int
-        Fewest records the baseline may be fitted on (fewer: False).
+        Fewest of them :func:`elastic_limit` accepts (fewer: False).
+    creep_rate : float
+        As :func:`product_limit` [1/s].
 
     Returns
     -------
@@ -499,7 +524,9 @@ def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None
         return bool(np.nanmax(si) > 0)
     x, q, p, t, D, V = (np.asarray(a, float) for a in (eps_q, q, p, time, dissipation, volume))
     k = product_rows(x, D)
-    rec = {"x": x[k], "q": q[k], "p": p[k], "dissipation": D[k], "volume": V[k], "time": t[k]}
+    rec = {"x": x[k], "q": q[k], "p": p[k], "dissipation": D[k], "volume": V[k]}
+    if creep_rate:
+        rec["creep"] = creep_rate * (t[k] - t[k][0])
     fit = np.nonzero(rec["x"] <= fit_max)[0]
     if fit.size < min_fit or k.size <= fit.size or not np.all(rec["p"] > 0):
         return False

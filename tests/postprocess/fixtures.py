@@ -52,7 +52,7 @@ def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear"
                    inertial_number=1e-3, n=600, eps_max=0.1, qT_inf=None, qN_inf=None,
                    x_c=0.005, x_n=0.01, overshoot=0.0, noise=0.0, phi=0.9, s_inf=0.3,
                    x_s=0.01, noise_seed=0, extra_parameters=None, fabric_eps0=None, coordination0=5.0,
-                   solid_fraction0=0.64):
+                   solid_fraction0=0.64, fine=None, summary=None):
     """Write a synthetic triaxial product; return the true curves.
 
     Parameters
@@ -70,6 +70,12 @@ def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear"
     fabric_eps0, coordination0, solid_fraction0 : float
         Values of fabric_eps (default 0.05 aniso, 0.002 otherwise), coordination and
         solid_fraction at the first record (they drift linearly afterwards).
+    fine : ElasticRecord, optional
+        Fine records to write beside (:func:`postprocess.yieldpoint.synthetic.elastic_limit_record`:
+        its ε_q, q, p and dissipation at constant volume, the time ε_q / (1 /s), and a
+        ``box_size`` whose box holds its volume).
+    summary : dict, optional
+        More ``/summary`` entries.
     """
     if fabric_eps0 is None:
         fabric_eps0 = 0.05 if packing == "aniso" else 0.002
@@ -98,13 +104,26 @@ def write_triaxial(path, P=800e3, packing="aniso", N=500, seed=1, model="linear"
         "fabric_eps": fabric_eps0 + 0.1 * eps, "solid_fraction": solid_fraction0 - 0.05 * eps,
         "mean_pressure": P + 2.0 * q / 3.0,
     })
-    w.summary(P_Pa=float(P))
+    if fine is not None:
+        _write_fine(w, fine)
+    w.summary(P_Pa=float(P), **(summary or {}))
     w.finish()
     i_on = settling_index(qT_true, qT_inf, 0.02)
     return {"path": str(path), "eps_q": eps, "q_T": qT, "q_T_true": qT_true, "q_N": qN, "q": q,
             "p": P + 2.0 * q / 3.0, "sliding_fraction": sl, "onset_index": i_on,
             "onset_strain": None if i_on is None else float(eps[i_on]), "qT_inf": qT_inf,
             "parameters": prm}
+
+
+def _write_fine(w, rec):
+    """The fine series of an ElasticRecord ``rec`` (σ_lat = −p + 2q/3, σ_zz = −p − 4q/3)."""
+    x, q, p = rec.eps_q, rec.q, rec.p
+    steps = np.arange(x.size) * 10
+    _write_all(w, steps, x.copy(), {
+        "fine_strain": np.stack([0.5 * x, 0.5 * x, -x], axis=1),
+        "fine_stress": _diag3(-p + 2 * q / 3, -p + 2 * q / 3, -p - 4 * q / 3),
+        "fine_friction_dissipation": rec.dissipation})
+    _write_all(w, steps[:1], x[:1], {"box_size": np.full((1, 3), rec.volume ** (1 / 3))})
 
 
 def write_compress(path, packing="aniso", n=200, phi0=0.58, phi1=0.64, eps0=0.107, eps_min=0.03):

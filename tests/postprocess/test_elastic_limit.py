@@ -68,26 +68,57 @@ def test_drift_of_p_and_q_does_not_move_the_offset_limit_beyond_its_error():
     assert np.median(out) <= 1.5 and max(out) <= 4.0, out
 
 
-def test_default_is_the_dissipation_offset_with_a_time_baseline():
-    """The default: excess dissipation 1e-4 p V over a baseline per unit time. A record sheared at a
-    varying rate (a slow start: time not proportional to strain) with a constant creep in time
-    is recovered with the time baseline, not with a strain baseline."""
-    z_t, z_e = [], []
+def _slow_start_clock(x, until=8e-4):
+    """Time [s] of strains ``x`` sheared at 0.1 /s to ε_q = ``until``, then at 1 /s."""
+    return np.where(x <= until, x / 0.1, until / 0.1 + (x - until))
+
+
+def _with_early_dissipation(rec, c=20.0):
+    """The record's dissipation plus c p V ε_q²: a rate-independent dissipation from the first
+    strains, as a random packing's weakly loaded contacts give (none in the planted record)."""
+    return rec.dissipation + c * rec.p0 * rec.volume * rec.eps_q ** 2
+
+
+def test_the_limit_does_not_depend_on_the_strain_rate_of_a_rate_independent_record():
+    """A record whose dissipation is a function of the strain alone has one elastic limit,
+    whether it was sheared at one rate or with a slow start. A baseline fitted in time over the
+    first strains (the earlier measure) took part of the early dissipation for creep and moved
+    the limit with the schedule."""
+    for seed in range(4):
+        rec = elastic_limit_record(seed=seed, **DEM_NOISE)
+        D = _with_early_dissipation(rec)
+        got = [EL.elastic_limit(rec.eps_q, rec.q, rec.p, dissipation=D, volume=rec.volume, time=t, n_boot=0).value
+               for t in (rec.eps_q / 1.0, _slow_start_clock(rec.eps_q))]
+        assert got[1] == pytest.approx(got[0], rel=1e-9), got
+
+
+def test_the_confined_creep_is_subtracted_at_its_measured_rate():
+    """A creep of 0.03 p V per second, constant in time, on a slow-start record: given its rate
+    (measured at rest before the shear), the planted limit is recovered within 3 SE; taken for
+    yield (no rate given), the limit comes early, by more than its error."""
+    z, early = [], []
     for seed in range(8):
         rec = elastic_limit_record(seed=seed, **DEM_NOISE)
-        # a slow start: strain rate 10× lower below ε_q = 1e-4, then the target
-        x = rec.eps_q
-        t = np.where(x <= 1e-4, x / 0.1, 1e-3 + (x - 1e-4)) / 1.0      # [s] for a target rate 1 /s
-        creep = 2e-3 * rec.p0 * rec.volume * t                           # the confined state's creep, in time
-        D = rec.dissipation + creep
+        t = _slow_start_clock(rec.eps_q, until=1e-4)
+        D = rec.dissipation + 0.03 * rec.p0 * rec.volume * t
         truth, _ = rec.true_at("dissipation", 1e-4)
-        e = EL.elastic_limit(x, rec.q, rec.p, dissipation=D, volume=rec.volume, time=t, n_boot=60)
+        e = EL.elastic_limit(rec.eps_q, rec.q, rec.p, dissipation=D, volume=rec.volume, time=t, creep_rate=0.03,
+                             n_boot=60)
         assert e.criterion == "dissipation:0.0001"
-        z_t.append(abs(e.value - truth) / e.stderr)
-        e2 = EL.elastic_limit(x, rec.q, rec.p, dissipation=D, volume=rec.volume, n_boot=60)
-        z_e.append(abs(e2.value - truth) / e2.stderr)
-    assert max(z_t) <= 3.0, z_t
-    assert np.median(z_e) > 2.0 * np.median(z_t), (z_e, z_t)   # a strain baseline misreads the creep
+        z.append(abs(e.value - truth) / e.stderr)
+        e0 = EL.elastic_limit(rec.eps_q, rec.q, rec.p, dissipation=D, volume=rec.volume, n_boot=60)
+        early.append((truth - e0.value) / e0.stderr)
+    assert max(z) <= 3.0, z
+    assert min(early) > 2.0, early
+
+
+@pytest.mark.parametrize("kw, match", [(dict(creep_rate=-1e-3), "creep_rate=-0.001"),
+                                       (dict(creep_rate=float("nan")), "creep_rate=nan"),
+                                       (dict(creep_rate=1e-3), "needs the records' time")])
+def test_a_bad_creep_rate_is_refused(kw, match):
+    rec = elastic_limit_record(seed=0, **DEM_NOISE)
+    with pytest.raises(ValueError, match=match):
+        EL.elastic_limit(rec.eps_q, rec.q, rec.p, dissipation=rec.dissipation, volume=rec.volume, **kw)
 
 
 def test_result_fields_and_stress_ratio():

@@ -8,6 +8,8 @@ from postprocess import loci
 from postprocess import loci_io
 from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import SchemaError
+from postprocess.yieldpoint import elastic as EL
+from postprocess.yieldpoint.synthetic import elastic_limit_record
 from tests.postprocess.fixtures import triax_path, write_triaxial
 
 M_TRUE = 0.4  # q = M p on the synthetic locus
@@ -262,3 +264,25 @@ def test_a_run_outside_the_tested_range_is_left_out_of_the_fits_and_said_once(tm
     assert loci.main(["--runs", str(root), "--out", out, "--include-untested"]) == 0
     assert "left out" not in capsys.readouterr().err
     assert "untested" not in list(loci_io.read_csv(out)["runs"]["status"])
+
+
+def test_the_elastic_limit_is_measured_again_on_the_fine_records(tmp_path):
+    """A product whose stage wrote another elastic limit (an earlier measure) is read with
+    today's: the runs table holds the measure on its fine records, net of the confined creep
+    its hold measured (share × level / t_ref), not the stored value."""
+    rec = elastic_limit_record(seed=2, noise_q=1e-3, noise_p=3e-4, noise_w=3e-7, phi=0.3, G0_over_p=300.0,
+                               q_over_p_yield=0.05)
+    stored = {"elastic_limit_q_over_p": 0.5, "elastic_limit_q_over_p_stderr": 0.01, "elastic_limit_p": 8e5,
+              "elastic_limit_eps_q": 1e-3, "elastic_limit_method": "dissipation:0.0001",
+              "confine_creep_share": 0.004, "confine_creep_t_ref": 2e-3}
+    path = triax_path(tmp_path, "iso", 800e3)
+    write_triaxial(path, P=800e3, packing="iso", fine=rec, summary=stored)
+    row = loci.run_row(loci.load_triaxial(path))
+    w_c = 0.004 * 1e-4 / 2e-3
+    want = EL.product_limit(rec.eps_q, rec.q, rec.p, rec.eps_q, rec.dissipation, np.full(rec.eps_q.size, rec.volume),
+                            creep_rate=w_c)
+    assert row["q_elastic_Pa"] / row["p_elastic_Pa"] == pytest.approx(want.value, rel=1e-6)
+    assert row["q_elastic_err_Pa"] / row["p_elastic_Pa"] == pytest.approx(want.stderr, rel=1e-6)
+    no_creep = EL.product_limit(rec.eps_q, rec.q, rec.p, rec.eps_q, rec.dissipation, np.full(rec.eps_q.size, rec.volume))
+    assert want.value != pytest.approx(no_creep.value, rel=1e-4)     # the creep rate was used
+    assert abs(want.value - 0.5) > 0.3                                # not the stored value

@@ -190,7 +190,7 @@ class TriaxialConfig:
     energy_to: float = 5e-3
     interior_depth: float = 0.0
     start_factor: float = 0.1
-    start_from: float = 1e-4
+    start_from: float = 8e-4
     start_to: float = 2e-3
 
     def __post_init__(self):

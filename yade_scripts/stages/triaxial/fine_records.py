@@ -22,6 +22,7 @@ from postprocess.contract import schema
 from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint.results import PlateauNotReached
 from yade_scripts.scene.fine import FINE_SERIES, FineProbe, energy_on, friction_dissipation
+from yade_scripts.stages.triaxial import creep
 from yade_scripts.stages.triaxial.schedule import next_fine_strain
 
 #: the in-memory curves: name -> the fine series it comes from
@@ -48,7 +49,7 @@ class LiveLimit:
         self.eps_q = None               # the last measure's ε_q [1] (None: not found)
         self.seconds, self.measures = 0.0, 0
 
-    def update(self, curves, counting):
+    def update(self, curves, counting, creep_rate=0.0):
         """At a full record.
 
         Parameters
@@ -57,6 +58,8 @@ class LiveLimit:
             The fine records' curves (:data:`CURVES`: lists or arrays).
         counting : bool
             The dissipation is still counted (False: the records the measure reads are final).
+        creep_rate : float
+            The confined state's creep [1/s] (:func:`yade_scripts.stages.triaxial.creep.rate`).
 
         Returns
         -------
@@ -68,20 +71,22 @@ class LiveLimit:
         t0 = time.perf_counter()
         c = {k: np.asarray(curves[k], float) for k in ("eq", "q", "p", "t", "D", "V", "si")}
         if not self.passed:
-            self.passed = elastic.product_passed(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"])
+            self.passed = elastic.product_passed(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"],
+                                                 creep_rate=creep_rate)
         found = None
         if self.passed or not counting:
-            found = self.measure(c)
+            found = self.measure(c, creep_rate)
             # the first sliding is the first interior record that slides: later records leave it
             self.frozen = not counting or (self.passed and bool(np.any(np.isfinite(c["si"]))))
         self.seconds += time.perf_counter() - t0
         return found
 
-    def measure(self, c):
+    def measure(self, c, creep_rate=0.0):
         """The limit's ε_q on the curves ``c`` (arrays), or None if not found yet."""
         self.measures += 1
         try:
-            yp = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"], n_boot=0)
+            yp = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"], n_boot=0,
+                                       creep_rate=creep_rate)
         except (PlateauNotReached, ValueError):
             yp = None
         self.eps_q = None if yp is None else yp.strain
@@ -144,7 +149,7 @@ class FineRecords:
     def at_record(self):
         """At a full record, before the stage keeps its states: the elastic limit on every fine
         record so far (:class:`LiveLimit`), handed to the stage if found."""
-        eps_q = self.live.update(self.curves, self.energy)
+        eps_q = self.live.update(self.curves, self.energy, creep.rate(self.st.meta))
         if eps_q is not None:
             self.st.follow_limit(eps_q)
 
@@ -181,7 +186,8 @@ class FineRecords:
         if self._limit is None or self._limit[0] != n:
             c = {k: np.asarray(v, float) for k, v in self.curves.items()}
             try:
-                got = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"]), None
+                got = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"],
+                                            creep_rate=creep.rate(self.st.meta)), None
             except (PlateauNotReached, ValueError) as e:
                 got = None, str(e)
             self._limit = (n, got)

@@ -41,7 +41,7 @@ def next_fine_strain(eq, step, ratio, start=1e-5):
     return nxt if nxt - eq < step else None
 
 
-def rate_factor(eq, start_factor=1.0, start_from=1e-4, start_to=2e-3):
+def rate_factor(eq, start_factor=1.0, start_from=8e-4, start_to=2e-3):
     """The shear's strain rate at ε_q = ``eq`` over its target rate (the slow start).
 
     ``start_factor`` (≤ 1; 1: no slow start) up to ``start_from``, 1 from ``start_to`` on, and
@@ -55,7 +55,7 @@ def rate_factor(eq, start_factor=1.0, start_from=1e-4, start_to=2e-3):
     return float(start_factor ** (1.0 - x))
 
 
-def time_to_strain(eps, rate, start_factor=1.0, start_from=1e-4, start_to=2e-3, n=400):
+def time_to_strain(eps, rate, start_factor=1.0, start_from=8e-4, start_to=2e-3, n=400):
     """Time [s] the shear takes from ε_q = 0 to ``eps`` at the target ``rate`` [1/s] with the slow start.
 
     ∫₀^eps dε / (rate × :func:`rate_factor`), the first stretch exactly, the rest by the
