@@ -468,7 +468,7 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
                          n_boot=n_boot)
 
 
-def creep_rate(share, t_ref, level=DEFAULT_LEVEL["dissipation"]):
+def hold_creep_rate(share, t_ref, level=DEFAULT_LEVEL["dissipation"]):
     """The confined creep w_c [1/s] from the confinement hold's last reading: its ``share`` of
     ``level`` over the reference time ``t_ref`` [s] (yade_scripts/stages/triaxial/creep.py
     writes both, ``confine_creep_share`` and ``confine_creep_t_ref``); 0 if either is missing."""
@@ -478,8 +478,8 @@ def creep_rate(share, t_ref, level=DEFAULT_LEVEL["dissipation"]):
 
 
 def summary_creep_rate(summary):
-    """:func:`creep_rate` of a product's ``/summary``."""
-    return creep_rate(summary.get("confine_creep_share"), summary.get("confine_creep_t_ref"))
+    """:func:`hold_creep_rate` of a product's ``/summary``."""
+    return hold_creep_rate(summary.get("confine_creep_share"), summary.get("confine_creep_t_ref"))
 
 
 def product_rows(eps_q, dissipation):

@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from postprocess.yieldpoint.elastic import DEFAULT_LEVEL
-from postprocess.yieldpoint.elastic import creep_rate as elastic_creep_rate
+from postprocess.yieldpoint.elastic import DEFAULT_LEVEL, hold_creep_rate
 from yade_scripts.scene.fine import energy_on, friction_dissipation
 from yade_scripts.stages.triaxial.schedule import creep_share, time_to_strain
 
@@ -72,13 +71,13 @@ class CreepCheck:
 
 def rate(meta):
     """The confined state's creep w_c [1/s] at the hold's last reading: its dissipation rate over
-    p V (:func:`postprocess.yieldpoint.elastic.creep_rate`), the baseline the elastic limit subtracts in time
-    (:func:`postprocess.yieldpoint.elastic.elastic_limit`); 0 with no reading (no hold, or a
-    frictionless confinement)."""
+    p V (:func:`postprocess.yieldpoint.elastic.hold_creep_rate`), the baseline the elastic limit
+    subtracts in time (:func:`postprocess.yieldpoint.elastic.elastic_limit`); 0 with no reading
+    (no hold, or a frictionless confinement)."""
     c = meta.get("creep")
     if not c or not c["shares"]:
         return 0.0
-    return elastic_creep_rate(c["shares"][-1][1], c["t_ref"])
+    return hold_creep_rate(c["shares"][-1][1], c["t_ref"])
 
 
 def summary(meta):
