@@ -3,8 +3,9 @@
 One row per triaxial product: how it was consolidated (``consolidation``, its ramp's steps and
 rate), the confined state at P (the last record of the confinement path: sliding fraction, mean
 mobilised friction, φ_box, Z, ε; φ_bulk and Z without rattlers from the shear's first record),
-and the strength of the shear when it has one (the peak q/p of the control ticks, q/p at the
-fixed strain ε_q = 0.03, the q_T-plateau yield point). Rows of one preparation, P, consolidation
+and the yield and strength of the shear when it has them (the elastic limit, measured on the
+fine records as ``make loci`` does, the peak q/p of the control ticks, q/p at the fixed strain
+ε_q = 0.03, the q_T-plateau yield point). Rows of one preparation, P, consolidation
 and ramp rate are averaged over their seeds (mean ± standard error), which is the convergence
 check of docs/preparations.md ("Consolidation"): a state at P that moves by less than its seed
 scatter when the ramp is doubled.
@@ -25,12 +26,13 @@ from postprocess.contract import conventions as C
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
 from postprocess.mobilisation import confinement_path
+from postprocess.runs import elastic_summary, fine_records
 from postprocess.yieldpoint.measures import strain_yield
 from postprocess.yieldpoint.results import PlateauNotReached
 
 #: the state at P and the strength, in the order of the table
 STATE = ("sliding_fraction", "mobilisation_mean", "above_090", "phi_box", "phi_bulk", "Z", "Z_nonrattler", "eps")
-STRENGTH = ("peak_q_over_p", "q_over_p_fixed", "yield_q_over_p")
+STRENGTH = ("elastic_q_over_p", "peak_q_over_p", "q_over_p_fixed", "yield_q_over_p")
 KEYS = ("preparation", "model", "N", "seed", "P_Pa", "consolidation", "ramp_steps", "ramp_steps_per_decade",
         "confine_steps") + STATE + STRENGTH + ("path",)
 
@@ -42,6 +44,7 @@ def row(path):
         prm, s = dict(p.parameters), dict(p.summary)
         first = {k: float(p.series(k)[2][0]) for k in ("solid_fraction_bulk", "coordination_nonrattler")}
         eq, q, pm = _shear(p)
+        limit = elastic_summary(fine_records(p), s)
     ramp = int(prm.get("confine_ramp_steps", 0))
     out = {"preparation": prm.get("compaction_end", ""), "model": prm.get("model", ""), "N": int(prm.get("N", -1)),
            "seed": int(prm.get("seed", -1)), "P_Pa": float(prm["P"]),
@@ -52,6 +55,7 @@ def row(path):
            "above_090": float(c.above_090[-1]), "phi_box": float(c.solid_fraction[-1]),
            "phi_bulk": first["solid_fraction_bulk"], "Z": float(c.coordination[-1]),
            "Z_nonrattler": first["coordination_nonrattler"], "eps": float(c.fabric_eps[-1]),
+           "elastic_q_over_p": float(limit.get("elastic_limit_q_over_p", np.nan)),
            "peak_q_over_p": float(s.get("peak_q_over_p", np.nan)),
            "yield_q_over_p": float(s["yield_q_over_p"]) if s.get("yield_reached") else np.nan, "path": path}
     try:

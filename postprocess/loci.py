@@ -30,13 +30,12 @@ import sys
 import numpy as np
 
 from postprocess import locus_stats as LS
-from postprocess.yieldpoint import elastic as EL
 from postprocess.yieldpoint import peak as PK
 from postprocess.contract import schema
 from postprocess.contract import tables as TBL
 from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHODS, PlateauNotReached, detect_plateau, peak_yield,
                       sliding_yield, strain_yield)
-from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, find_triaxial, load_triaxial
+from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, elastic_summary, find_triaxial, load_triaxial
 from postprocess.contract.units import kPa
 from postprocess.loci_io import write_csv, write_hdf5
 
@@ -137,7 +136,7 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
         row.update(eps_q_fixed=FIXED_STRAIN, p_fixed_Pa=fx.p, q_fixed_Pa=fx.q)
     except PlateauNotReached:
         row["eps_q_fixed"] = FIXED_STRAIN   # the record ends before it: NaN (p, q)
-    row.update(elastic_columns(elastic_summary(curves), s.get("p_dev_rms", 0.0)))
+    row.update(elastic_columns(elastic_summary(curves.fine, s), s.get("p_dev_rms", 0.0)))
     return row
 
 
@@ -154,24 +153,10 @@ def mark_duplicates(rows, inputs, log=None):
             log(f"loci: WARNING: {rows[use[k]]['path']}: {why}")
 
 
-def elastic_summary(curves):
-    """The elastic limit's ``/summary`` entries of a run, measured again on its fine records with
-    today's measure (:func:`postprocess.yieldpoint.elastic.product_limit`, the confined creep
-    from the product's hold), so that a product made before the measure changed is read as a new
-    one; a product without fine records keeps the entries its stage wrote."""
-    f = curves.fine
-    if f is None:
-        return curves.summary
-    try:
-        yp, why = EL.product_limit(**f, creep_rate=EL.summary_creep_rate(curves.summary)), None
-    except (PlateauNotReached, ValueError) as e:
-        yp, why = None, str(e)
-    return EL.summary_entries(yp, why)
-
-
 def elastic_columns(s, p_dev_rms=0.0):
     """The runs table's elastic-limit columns from the elastic limit's ``/summary`` entries ``s``
-    (:func:`elastic_summary`; NaN if there is none); the p error is the shear's rms p deviation."""
+    (:func:`postprocess.runs.elastic_summary`; NaN if there is none); the p error is the shear's
+    rms p deviation."""
     if not np.isfinite(float(s.get("elastic_limit_q_over_p", np.nan))):
         return {"elastic_method": str(s.get("elastic_limit_method", ""))}
     p, r = float(s["elastic_limit_p"]), float(s["elastic_limit_q_over_p"])

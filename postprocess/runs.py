@@ -25,6 +25,8 @@ import numpy as np
 from postprocess.contract import conventions as C
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
+from postprocess.yieldpoint import elastic as EL
+from postprocess.yieldpoint.results import PlateauNotReached
 
 #: the run parameters that identify a point of the sweep (seeds are averaged over)
 GROUP_KEYS = ("packing", "P", "model", "N", "inertial_number", "boundary")
@@ -287,3 +289,18 @@ def select(curves, packing=None, P=None, rtol=1e-6):
                 continue
         out.append(c)
     return out
+
+
+def elastic_summary(fine, summary):
+    """The elastic limit's ``/summary`` entries of a product, measured again on its fine records
+    ``fine`` (:func:`fine_records`) with today's measure
+    (:func:`postprocess.yieldpoint.elastic.product_limit`, the confined creep from the product's
+    hold), so that a product made before the measure changed is read as a new one would be; a
+    product without fine records keeps the entries its stage wrote (``summary``)."""
+    if fine is None:
+        return summary
+    try:
+        yp, why = EL.product_limit(**fine, creep_rate=EL.summary_creep_rate(summary)), None
+    except (PlateauNotReached, ValueError) as e:
+        yp, why = None, str(e)
+    return EL.summary_entries(yp, why)
