@@ -7,7 +7,7 @@ and the yield and strength of the shear when it has them (the elastic limit, mea
 fine records as ``make loci`` does, the peak q/p of the control ticks, q/p at the fixed strain
 ε_q = 0.03, the q_T-plateau yield point). Rows of one preparation, P, consolidation
 and ramp rate are averaged over their seeds (mean ± standard error), which is the convergence
-check of docs/preparations.md ("Consolidation"): a state at P that moves by less than its seed
+check of docs/consolidation.md: a state at P that moves by less than its seed
 scatter when the ramp is doubled.
 
 Usage::

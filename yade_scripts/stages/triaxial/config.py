@@ -25,7 +25,7 @@ PREPARATIONS = ("settle+compress", "none")
 #: the spheres' rotations (``ROTATIONS=``): free, or blocked (a verification aid, not physics)
 ROTATIONS = ("free", "blocked")
 #: steps per decade of pressure of the default consolidation's ramp: doubled, the state at P moved
-#: by less than its seed scatter (docs/preparations.md, "Consolidation")
+#: by less than its seed scatter (docs/consolidation.md)
 RAMP_STEPS_PER_DECADE = 10_000
 
 
