@@ -48,7 +48,7 @@ def test_graph_of_a_table_shares_prepared_states(in_tmp):
     assert a.state is b.state and a.state is not c.state       # lines 3, 4: one aniso state
     run = layout.Run("aniso", 200, 1, "hertz")
     assert a.state.product == run.compressed()
-    assert a.node.product == run.triaxial(800e3, 1e-2) and b.node.product == run.triaxial(400e3, 1e-2)
+    assert a.node.product == run.triaxial(800e3, 1e-2) and b.node.product == run.triaxial(500e3, 1e-2)
     assert [n.product for n in camp.chain(a.node)] == [run.packing_file(), run.settled(), run.compressed(),
                                                        run.triaxial(800e3, 1e-2)]
     # every node comes after the nodes it reads
@@ -173,7 +173,7 @@ def test_a_finished_line_is_not_run_again_unless_redo(fake_make, in_tmp, capsys,
     assert B.main(["--make", fake_make]) == 0
     out = capsys.readouterr().out
     assert len(_calls(in_tmp)) == n, out                          # nothing built
-    assert "line 4: finished (q/p = 0.0400 ± 0.0010)" in out and "--redo to run it again" in out
+    assert "line 4: finished (q/p = 0.0500 ± 0.0010)" in out and "--redo to run it again" in out
     monkeypatch.setenv("YADE_BATCH", f"{TINY}:4")
     assert B.main(["--make", fake_make, "--redo"]) == 0
     calls = _calls(in_tmp)
@@ -186,14 +186,14 @@ def test_a_finished_line_is_not_run_again_unless_redo(fake_make, in_tmp, capsys,
 
 def test_status_marks_a_line_outside_the_tested_range(fake_make, in_tmp):
     """A finished line whose product says outside_tested_range shows "done (outside tested range) q/p = ..."."""
-    os.environ["FAKE_UNTESTED_P"] = "400"
+    os.environ["FAKE_UNTESTED_P"] = "500"
     os.environ["FAKE_UNTESTED"] = "N=200 is outside the tested 2000-8000: the anisotropic preparation ..."
     camp = C.load(TINY)
     sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
     assert [sts[k][0] for k in (3, 4, 5)] == ["done", "done", "done"]
-    assert sts[4][1] == "(outside tested range) q/p = 0.0400 ± 0.0010" and sts[3][1] == "q/p = 0.0800 ± 0.0010"
+    assert sts[4][1] == "(outside tested range) q/p = 0.0500 ± 0.0010" and sts[3][1] == "q/p = 0.0800 ± 0.0010"
     text = C.format_states(camp, sts)
-    assert "line   4  done (outside tested range) q/p = 0.0400 ± 0.0010" in text
+    assert "line   4  done (outside tested range) q/p = 0.0500 ± 0.0010" in text
     assert "line   3  done                 q/p = 0.0800" in text
     assert "3 done (1 outside the tested range)" in text
 
@@ -201,15 +201,15 @@ def test_status_marks_a_line_outside_the_tested_range(fake_make, in_tmp):
 def test_status_gives_the_elastic_limit_first_and_the_plateau_beside_it(fake_make, in_tmp):
     """The elastic limit is the default yield point: a line whose product has one shows it, and
     the q_T plateau's q/p (or that it was not reached) beside it; such a line is done either way."""
-    os.environ["FAKE_ELASTIC_P"] = "400"
+    os.environ["FAKE_ELASTIC_P"] = "500"
     camp = C.load(TINY)
     sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
-    assert sts[4] == ("done", "elastic q/p = 0.0200 ± 0.0005, plateau q/p = 0.0400 ± 0.0010")
+    assert sts[4] == ("done", "elastic q/p = 0.0250 ± 0.0005, plateau q/p = 0.0500 ± 0.0010")
     assert sts[3] == ("done", "q/p = 0.0800 ± 0.0010")     # a product without one: the plateau alone
-    os.environ["FAKE_NOT_REACHED_P"] = "400"
+    os.environ["FAKE_NOT_REACHED_P"] = "500"
     os.remove(camp.lines[4].node.product)
     sts, _ = R.run(C.load(TINY), jobs=2, make=fake_make, log=lambda m: None)
-    assert sts[4] == ("done", "elastic q/p = 0.0200 ± 0.0005, plateau not reached")
+    assert sts[4] == ("done", "elastic q/p = 0.0250 ± 0.0005, plateau not reached")
 
 
 def _packing(path):
@@ -287,7 +287,7 @@ def test_runner_builds_each_state_once_then_lines_concurrently(fake_make, in_tmp
 
 
 def test_a_failed_line_fails_alone_with_its_reason_and_log(fake_make, in_tmp):
-    os.environ["FAKE_FAIL_P"] = "400"
+    os.environ["FAKE_FAIL_P"] = "500"
     os.environ["FAKE_NOT_REACHED_P"] = "800"
     camp = C.load(TINY)
     sts, _ = R.run(camp, jobs=2, make=fake_make, log=lambda m: None)
@@ -565,7 +565,8 @@ def test_runner_stopped_by_sigterm_stops_its_builds_and_reruns(fake_make, in_tmp
     p = subprocess.Popen([PY, "-m", "yade_scripts.orchestration.runner", "table", TINY, "--jobs", "2", "--make", fake_make],
                          cwd=in_tmp, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t0 = time.monotonic()
-    while not any(f.endswith(".lock") for _, _, fs in os.walk(in_tmp / "runs") for f in fs):
+    # both packings building (JOBS=2): every line then has a build to be stopped in
+    while sum(f.endswith(".lock") for _, _, fs in os.walk(in_tmp / "runs") for f in fs) < 2:
         assert time.monotonic() - t0 < 20 and p.poll() is None
         time.sleep(0.1)
     p.send_signal(signal.SIGTERM)

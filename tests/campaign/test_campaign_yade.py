@@ -231,7 +231,7 @@ def test_both_runners_give_the_same_numbers(slurm_lab, killed_lab):
             r = list(csv.DictReader(fh))
         return {float(x["P_Pa"]) if x["packing"] == "aniso" else -1.0: x for x in r}
     a, b = rows(slurm_lab["lab"]), rows(killed_lab["lab"])
-    line_key = {3: 800e3, 4: 400e3, 5: -1.0}
+    line_key = {3: 800e3, 4: 500e3, 5: -1.0}
     assert len(a) == len(b) == 3
     fresh = [ln for ln in line_key if ln not in killed_lab["killed"]]
     assert fresh, "every line was killed: nothing to compare digit for digit"
