@@ -293,7 +293,7 @@ def select(curves, packing=None, P=None, rtol=1e-6):
 
 def elastic_summary(fine, summary):
     """The elastic limit's ``/summary`` entries of a product, measured again on its fine records
-    ``fine`` (:func:`fine_records`) with today's measure
+    ``fine`` (:func:`fine_records`) with the current measure
     (:func:`postprocess.yieldpoint.elastic.product_limit`, the confined creep from the product's
     hold), so that a product made before the measure changed is read as a new one would be; a
     product without fine records keeps the entries its stage wrote (``summary``)."""
