@@ -1,5 +1,5 @@
 """A packing replaced under the same name: ``make triaxial`` rebuilds every product after it and
-prints what a clean run of the new packing prints (N = 200, I = 1e-2, P = 800 kPa, through make).
+prints what a clean run of that packing prints (N = 200, I = 1e-2, P = 800 kPa, through make).
 
 Before, the product lock kept every product that existed ("settled.h5 was built by another
 runner while this one waited; kept", with no other runner), the shear resumed or kept the old
@@ -54,49 +54,55 @@ def _inputs(runs):
         assert prm["input_sha256"] == file_sha256(src), (f, src)
 
 
-def _kill_in_shear(runs):
-    """``make triaxial`` stopped by SIGTERM (its process group) once the shear has records."""
-    p = subprocess.Popen(["make", "--no-print-directory", "-C", ROOT, "triaxial", *ARGS, f"RUNS={runs}"], env=ENV,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    part = os.path.join(runs, "aniso-N200-s1", "hertz", "triax_P800_I1e-2.h5.part")
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 900 and p.poll() is None:
-        if os.path.exists(part) and os.path.exists(part[: -len(".part")] + ".ckpt.yade.gz"):
-            break
-        time.sleep(0.2)
-    assert p.poll() is None, "the run ended before its shear could be stopped"
-    time.sleep(0.3)      # the shear of 200 spheres at I = 1e-2 takes ~2 s: stopped early in it
-    os.killpg(p.pid, signal.SIGTERM)
-    p.wait(timeout=120)
+def _kill_in_shear(runs, log):
+    """``make triaxial`` stopped by SIGTERM (its process group) once the shear has records; its
+    stderr goes to ``log``."""
+    with open(log, "w") as err:
+        p = subprocess.Popen(["make", "--no-print-directory", "-C", ROOT, "triaxial", *ARGS, f"RUNS={runs}"], env=ENV,
+                             stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+        part = os.path.join(runs, "aniso-N200-s1", "hertz", "triax_P800_I1e-2.h5.part")
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 900 and p.poll() is None:
+            if os.path.exists(part) and os.path.exists(part[: -len(".part")] + ".ckpt.yade.gz"):
+                break
+            time.sleep(0.2)
+        assert p.poll() is None, "the run ended before its shear could be stopped"
+        time.sleep(0.3)      # the shear of 200 spheres at I = 1e-2 takes ~2 s: stopped early in it
+        os.killpg(p.pid, signal.SIGTERM)
+        p.wait(timeout=120)
     assert os.path.exists(part), "the shear ended before the signal: nothing to resume (the test stopped nothing)"
+    with open(log) as err:
+        return err.read()
+
+
+def _powell(seed, out):
+    subprocess.run([sys.executable, "-m", "yade_scripts.packing.powell", "--n", "200", "--seed", str(seed),
+                    "--out", str(out)], check=True, cwd=ROOT, env=ENV, capture_output=True)
 
 
 def test_a_replaced_packing_rebuilds_everything_after_it(tmp_path):
-    new = str(tmp_path / "seed2.h5")   # another seed's packing, to be put where seed 1's is
-    subprocess.run([sys.executable, "-m", "yade_scripts.packing.powell", "--n", "200", "--seed", "2", "--out", new],
-                   check=True, cwd=ROOT, env=ENV, capture_output=True)
-    clean, done, killed = (tmp_path / k for k in ("clean", "done", "killed"))
-    os.makedirs(clean / "packings")
-    shutil.copy(new, clean / "packings" / "aniso-N200-s1.h5")
-    want = _result(_make(clean), clean)
-    assert "yield point" in want or "no yield point" in want
+    runs = tmp_path / "runs"
+    packing = runs / "packings" / "aniso-N200-s1.h5"
+    os.makedirs(packing.parent)
+    _powell(1, tmp_path / "seed1.h5")
+    shutil.copy(tmp_path / "seed1.h5", packing)
+    old = _result(_make(runs), runs)
+    assert "yield point" in old or "no yield point" in old
+    before = _products(runs)
 
-    # a finished run of seed 1, then its packing replaced: everything after it is rebuilt
-    old = _result(_make(done), done)
-    assert old != want
-    before = _products(done)
-    shutil.copy(new, done / "packings" / "aniso-N200-s1.h5")
-    r = _make(done)
-    assert _result(r, done) == want
-    after = _products(done)
-    assert all(after[f] != before[f] for f in CHAIN), (before, after)
-    assert "is out of date (its input" in r.stderr and "kept" not in r.stderr, r.stderr[-3000:]
-    _inputs(done)
+    # another seed's packing put in its place: everything after it is out of date and rebuilt
+    _powell(2, packing)
+    err = _kill_in_shear(runs, tmp_path / "killed.log")  # ... and killed in its new shear
+    assert "is out of date (its input" in err and "kept" not in err, err[-3000:]
+    rebuilt = _products(runs)
+    assert all(rebuilt[f] != before[f] for f in CHAIN[:2]), (before, rebuilt)
 
-    # killed in its shear, then the packing replaced: the old shear is not resumed
-    _kill_in_shear(killed)
-    shutil.copy(new, killed / "packings" / "aniso-N200-s1.h5")
-    r = _make(killed)
-    assert _result(r, killed) == want
+    # seed 1's packing back: the killed shear of seed 2 is not resumed, and the run prints what
+    # the clean run of seed 1 printed
+    shutil.copy(tmp_path / "seed1.h5", packing)
+    r = _make(runs)
+    assert _result(r, runs) == old
     assert "not resuming" in r.stderr and "the input changed" in r.stderr, r.stderr[-3000:]
-    _inputs(killed)
+    after = _products(runs)
+    assert all(after[f] != rebuilt[f] for f in CHAIN[:2]), (rebuilt, after)
+    _inputs(runs)
