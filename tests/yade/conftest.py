@@ -3,7 +3,13 @@
 A 300-sphere cloud is pressed (μ = 0.2, 10 kPa), compacted by the compression stage
 (μ = 0 until jammed) and sheared at P = 800 kPa to ε_q = 0.03; the tests read the
 products. Everything runs in this process except the kill/resume test.
+
+Under pytest-xdist the workers of one run share the laboratory folder: the first worker to need
+the compressed scene or the reference run builds it under a lock, the others wait and read it.
+The tests' own products in it have names of their own.
 """
+import contextlib
+import fcntl
 import os
 import sys
 
@@ -22,18 +28,31 @@ REF = dict(P=800e3, inertial_number=1e-3, max_strain=0.03, record_strain=5e-4, q
 
 @pytest.fixture(scope="session")
 def lab(tmp_path_factory):
-    d = tmp_path_factory.mktemp("lab")
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        return tmp_path_factory.mktemp("lab")
+    d = tmp_path_factory.getbasetemp().parent / "lab"     # this run's, shared by its workers
+    d.mkdir(exist_ok=True)
     return d
+
+
+@contextlib.contextmanager
+def built_once(lab, name):
+    """Hold ``lab``'s lock for ``name``; yields True if ``name`` has still to be built (a
+    product appears at its name only when whole, so a failed build is retried)."""
+    with open(lab / f".{name}.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield not (lab / name).exists()
 
 
 @pytest.fixture(scope="session")
 def compressed(lab):
     from scenes import dense_scene
     from yade_scripts.stages.compress import run_compress
-    scene = str(lab / "dense.yade.gz")
-    dense_scene(scene, n=300, seed=1)
-    out = str(lab / "compressed.h5")
-    run_compress(scene, out, quiet=True, preparation="compaction")
+    scene, out = str(lab / "dense.yade.gz"), str(lab / "compressed.h5")
+    with built_once(lab, "compressed.h5") as todo:
+        if todo:
+            dense_scene(scene, n=300, seed=1)
+            run_compress(scene, out, quiet=True, preparation="compaction")
     return out
 
 
@@ -41,5 +60,7 @@ def compressed(lab):
 def triax(lab, compressed):
     from yade_scripts.stages.triaxial import run_triaxial
     out = str(lab / "triax_ref.h5")
-    run_triaxial(compressed, out, confined_checkpoint=str(lab / "confined.yade.gz"), **REF)
+    with built_once(lab, "triax_ref.h5") as todo:
+        if todo:
+            run_triaxial(compressed, out, confined_checkpoint=str(lab / "confined.yade.gz"), **REF)
     return out
