@@ -9,7 +9,6 @@ the compressed scene or the reference run builds it under a lock, the others wai
 The tests' own products in it have names of their own.
 """
 import contextlib
-import fcntl
 import os
 import sys
 
@@ -37,10 +36,10 @@ def lab(tmp_path_factory):
 
 @contextlib.contextmanager
 def built_once(lab, name):
-    """Hold ``lab``'s lock for ``name``; yields True if ``name`` has still to be built (a
-    product appears at its name only when whole, so a failed build is retried)."""
-    with open(lab / f".{name}.lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
+    """Hold the product lock of ``lab / name`` (the runners' own); yields True if it has still
+    to be built (a product appears at its name only when whole, so a failed build is retried)."""
+    from yade_scripts.orchestration.lock import ProductLock
+    with ProductLock(lab / name, wait=True):
         yield not (lab / name).exists()
 
 

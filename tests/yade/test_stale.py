@@ -22,9 +22,12 @@ ARGS = ["N=200", "I=1e-2", "P=800"]
 CHAIN = ("settled.h5", "compressed.h5", "triax_P800_I1e-2.h5")
 
 
+def _command(runs):
+    return ["make", "--no-print-directory", "-C", ROOT, "triaxial", *ARGS, f"RUNS={runs}"]
+
+
 def _make(runs, **kw):
-    return subprocess.run(["make", "--no-print-directory", "-C", ROOT, "triaxial", *ARGS, f"RUNS={runs}"],
-                          env=ENV, capture_output=True, text=True, timeout=1200, **kw)
+    return subprocess.run(_command(runs), env=ENV, capture_output=True, text=True, timeout=1200, **kw)
 
 
 def _result(r, runs):
@@ -58,8 +61,7 @@ def _kill_in_shear(runs, log):
     """``make triaxial`` stopped by SIGTERM (its process group) once the shear has records; its
     stderr goes to ``log``."""
     with open(log, "w") as err:
-        p = subprocess.Popen(["make", "--no-print-directory", "-C", ROOT, "triaxial", *ARGS, f"RUNS={runs}"], env=ENV,
-                             stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+        p = subprocess.Popen(_command(runs), env=ENV, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
         part = os.path.join(runs, "aniso-N200-s1", "hertz", "triax_P800_I1e-2.h5.part")
         t0 = time.monotonic()
         while time.monotonic() - t0 < 900 and p.poll() is None:
