@@ -17,6 +17,13 @@ its phases on this skeleton. The skeleton owns what they share:
   2000-sphere scene. A tick that stops its phase runs inside a step, which then finishes.
 * **errors** — an exception inside a PyRunner only prints in YADE and stops the loop;
   :func:`hook` keeps it and the main thread re-raises it after the loop has stopped.
+* **stopping at a step boundary** — ``O.pause()`` only clears the loop's flag: ``O.running``
+  is False at once, while the step in progress (its engines, the tick and the records it
+  appends) runs on in YADE's thread, so a flush or a checkpoint right after it races that
+  step (a SIGTERM once left a ``.part`` whose series had one more ``step`` than ``time``). So
+  nothing here calls ``O.pause()``: a tick sets ``O.stopAtIter`` to the end of its own step
+  (:func:`stop_after_this_step`), and the main thread calls :func:`halt`; YADE's loop then
+  ends itself after a whole step, and only then is ``O.running`` False.
 * **progress** — ``O.stopAtIter`` is kept at the estimated final step, so that yade-batch,
   which shows ``iter / stopAtIter``, shows the stage's percentage; the loop restarts if the
   estimate was short. A progress line goes to stderr every ``progress_seconds``.
@@ -106,7 +113,7 @@ def hook():
         ph.tick()
     except BaseException as e:  # noqa: BLE001 - must reach the main thread
         ph.error = e
-        ph.O.pause()
+        stop_after_this_step(ph.O)
     finally:
         ph.hook_seconds += time.perf_counter() - t0   # our Python cost, for the benchmark
 
@@ -148,7 +155,7 @@ class Phase:
 
     def stop(self, reason):
         self.stop_reason = reason
-        self.O.pause()
+        stop_after_this_step(self.O)
 
 
 class StagePhase(Phase):
@@ -187,6 +194,7 @@ class Runner:
         self.control = control
         self.before_save = before_save
         self.last_checkpoint = self.last_progress = self.wall_start = time.time()
+        self.halted = False   # the main thread is stopping the loop (halt): ticks keep O.stopAtIter
 
     def save_checkpoint(self, phase_name=None):
         """Flush the product and save the scene atomically (loop must be paused)."""
@@ -217,9 +225,8 @@ class Runner:
             with signals.in_loop():
                 return self._loop(phase)
         except Interrupted as e:
-            O.pause()
-            while O.running:
-                time.sleep(0.01)
+            self.halted = True
+            halt(O)
             self.save_checkpoint(phase.name)
             self.say_interrupted(e)
             raise signals.reported(e)
@@ -235,6 +242,7 @@ class Runner:
     def _loop(self, phase):
         O = self.O
         while True:
+            self.halted = False
             self._set_stop_at(phase)
             O.run()
             while O.running:
@@ -248,6 +256,8 @@ class Runner:
                 self.save_checkpoint(phase.name)
 
     def _set_stop_at(self, phase):
+        if self.halted or phase.stop_reason is not None or phase.error is not None or phase.want_checkpoint:
+            return   # a stop at the end of this step is pending: keep its O.stopAtIter
         O = self.O
         done = max(1e-3, min(1.0, phase.progress()))
         ran = max(0, O.iter - self.phase_start_iter)
@@ -264,7 +274,7 @@ class Runner:
                 print(self.progress_line(phase), file=sys.stderr, flush=True)
         if now - self.last_checkpoint >= self.control.checkpoint_seconds:
             phase.want_checkpoint = True
-            self.O.pause()
+            stop_after_this_step(self.O)
 
     def progress_line(self, phase):
         O = self.O
@@ -480,6 +490,36 @@ def _fmt_time(s):
         return "?"
     s = int(round(s))
     return f"{s // 3600}h{(s % 3600) // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+def stop_after_this_step(O):
+    """From a tick (inside a step, in YADE's thread): YADE's loop ends once this step is whole.
+
+    YADE tests ``iter == stopAtIter`` after each step and then ends its loop (setting
+    ``stopAtIter`` to −1); inside a step ``O.iter`` is still the step's first value.
+    """
+    O.stopAtIter = O.iter + 1
+
+
+def halt(O, poll=1e-3):
+    """From the main thread: end YADE's loop at a step boundary; return once it has ended.
+
+    The step in progress, if any, finishes whole (engines, tick, records) before this returns,
+    which ``O.pause()`` followed by waiting for ``O.running`` does not ensure. The main thread
+    cannot know whether a step is in progress, so ``O.stopAtIter`` is kept at the step after
+    the current one until the loop ends: set again when the loop passed it (a step ended
+    between reading ``O.iter`` and setting it) or a tick moved it.
+
+    Parameters
+    ----------
+    O : yade.Omega
+    poll : float
+        Seconds between two looks [s].
+    """
+    while O.running:
+        if O.stopAtIter != O.iter + 1:
+            O.stopAtIter = O.iter + 1
+        time.sleep(poll)
 
 
 def install_hook(O, every):
