@@ -226,7 +226,7 @@ endif
 
 # --- triaxial ---
 # compress: settled packing -> the prepared state (docs/compress.md); triaxial: confine to P, shear at constant p.
-DEM_CORE    := yade_scripts/stages/skeleton.py yade_scripts/scene/observe.py yade_scripts/scene/params.py postprocess/contract/partition.py
+DEM_CORE    := yade_scripts/stages/skeleton.py yade_scripts/stages/stepstop.py yade_scripts/scene/observe.py yade_scripts/scene/params.py postprocess/contract/partition.py
 # the compression and triaxial stages are packages: each of their modules is a prerequisite
 COMPRESS_CODE := $(wildcard yade_scripts/stages/compress/*.py)
 TRIAXIAL_CODE := $(wildcard yade_scripts/stages/triaxial/*.py)

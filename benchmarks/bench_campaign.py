@@ -51,7 +51,7 @@ def _timed(table, jobs, threads, env):
     e = dict(env, OMP_NUM_THREADS=str(threads))
     load0 = os.getloadavg()[0]
     t0 = time.monotonic()
-    r = subprocess.run([PY, "-m", "yade_scripts.orchestration.runner", table, "--jobs", str(jobs)], env=e,
+    r = subprocess.run([PY, "-m", "yade_scripts.orchestration.runner", "table", table, "--jobs", str(jobs)], env=e,
                        capture_output=True, text=True)
     dt = time.monotonic() - t0
     if r.returncode:
@@ -74,7 +74,7 @@ def main(argv=None):
     for N in a.N:
         table = _table(N, a.P, a.I)
         camp = C.load(table)
-        subprocess.run([PY, "-m", "yade_scripts.orchestration.campaign", "prepare", table, str(next(iter(camp.lines)))],
+        subprocess.run([PY, "-m", "yade_scripts.orchestration.runner", "prepare", table, str(next(iter(camp.lines)))],
                        env=dict(env, OMP_NUM_THREADS="2"), check=True, capture_output=True)
         _clean(camp)
         t2, l0, l1 = _timed(table, 2, 1, env)

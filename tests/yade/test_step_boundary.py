@@ -60,7 +60,7 @@ def _stop_at_random_moments(O, stop, times=25):
 
 
 def test_halt_returns_once_the_step_in_progress_is_whole(O):
-    from yade_scripts.stages.skeleton import halt
+    from yade_scripts.stages.stepstop import halt
     assert _stop_at_random_moments(O, halt) == (0, 0)
 
 

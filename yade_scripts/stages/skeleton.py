@@ -17,13 +17,8 @@ its phases on this skeleton. The skeleton owns what they share:
   2000-sphere scene. A tick that stops its phase runs inside a step, which then finishes.
 * **errors** — an exception inside a PyRunner only prints in YADE and stops the loop;
   :func:`hook` keeps it and the main thread re-raises it after the loop has stopped.
-* **stopping at a step boundary** — ``O.pause()`` only clears the loop's flag: ``O.running``
-  is False at once, while the step in progress (its engines, the tick and the records it
-  appends) runs on in YADE's thread, so a flush or a checkpoint right after it races that
-  step (a SIGTERM once left a ``.part`` whose series had one more ``step`` than ``time``). So
-  nothing here calls ``O.pause()``: a tick sets ``O.stopAtIter`` to the end of its own step
-  (:func:`stop_after_this_step`), and the main thread calls :func:`halt`; YADE's loop then
-  ends itself after a whole step, and only then is ``O.running`` False.
+* **stopping at a step boundary** — never ``O.pause()``, which lets the step in progress run on
+  after ``O.running`` turned False (:mod:`yade_scripts.stages.stepstop`).
 * **progress** — ``O.stopAtIter`` is kept at the estimated final step, so that yade-batch,
   which shows ``iter / stopAtIter``, shows the stage's percentage; the loop restarts if the
   estimate was short. A progress line goes to stderr every ``progress_seconds``.
@@ -59,6 +54,7 @@ from yade_scripts.stages import signals  # noqa: E402
 from yade_scripts.stages.provenance import (CARRIED_PARAMETERS, WHAT_CHANGED, code_version,  # noqa: E402,F401
                                             file_sha256, input_file_entry, input_parameters, upstream_resumed)
 from yade_scripts.stages.signals import Interrupted  # noqa: E402
+from yade_scripts.stages.stepstop import halt, stop_after_this_step  # noqa: E402
 
 #: the phase the PyRunner hook calls (one stage runs at a time in a process)
 _ACTIVE = None
@@ -490,36 +486,6 @@ def _fmt_time(s):
         return "?"
     s = int(round(s))
     return f"{s // 3600}h{(s % 3600) // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-
-def stop_after_this_step(O):
-    """From a tick (inside a step, in YADE's thread): YADE's loop ends once this step is whole.
-
-    YADE tests ``iter == stopAtIter`` after each step and then ends its loop (setting
-    ``stopAtIter`` to −1); inside a step ``O.iter`` is still the step's first value.
-    """
-    O.stopAtIter = O.iter + 1
-
-
-def halt(O, poll=1e-3):
-    """From the main thread: end YADE's loop at a step boundary; return once it has ended.
-
-    The step in progress, if any, finishes whole (engines, tick, records) before this returns,
-    which ``O.pause()`` followed by waiting for ``O.running`` does not ensure. The main thread
-    cannot know whether a step is in progress, so ``O.stopAtIter`` is kept at the step after
-    the current one until the loop ends: set again when the loop passed it (a step ended
-    between reading ``O.iter`` and setting it) or a tick moved it.
-
-    Parameters
-    ----------
-    O : yade.Omega
-    poll : float
-        Seconds between two looks [s].
-    """
-    while O.running:
-        if O.stopAtIter != O.iter + 1:
-            O.stopAtIter = O.iter + 1
-        time.sleep(poll)
 
 
 def install_hook(O, every):
