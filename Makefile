@@ -398,8 +398,8 @@ slurm: $(SETUP) ## submit TABLE to SLURM: an array of prepared states, then an a
 status: $(SETUP) ## every line of TABLE: done (q/p) / running (ε_q, q/p live) / failed (reason, log) / pending
 	@$(PY) -m yade_scripts.orchestration.campaign status $(TABLE) $(if $(LINES),--lines $(LINES))
 
-cost-table: $(SETUP) ## rewrite the cost model's shear rows (yade_scripts/orchestration/cost_table.csv) from the study's report
-	$(PY) -m yade_scripts.orchestration.cost --from-study docs/study/study.json
+cost-table: $(SETUP) ## refit the cost model (yade_scripts/orchestration/cost_table.csv): its study rows from the study's report, its campaign rows from the finished products under COST_RUNS (default RUNS)
+	$(PY) -m yade_scripts.orchestration.cost --from-study docs/study/study.json --from-runs $(or $(COST_RUNS),$(RUNS))
 
 campaign-bench: $(SETUP) ## two shear lines at N = 2000, 4000: JOBS=2 (1 thread each) vs JOBS=1 with 2 OpenMP threads
 	$(PY) benchmarks/bench_campaign.py

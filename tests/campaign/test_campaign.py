@@ -6,6 +6,7 @@ order, the concurrency and the failure handling are checked in seconds.
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -422,25 +423,72 @@ def test_cost_fit_recovers_a_power_law():
                                      record_strain=1e-3, compaction_end={"hertz": "walls", "linear": "servo"}[model],
                                      particle_steps=ps, wall_s=ps / rate * np.exp(rng.normal(0, 1e-9))))
     m = K.fit(recs)
-    np.testing.assert_allclose(m.steps_coef, [1.0, 1.5, 0.1, -1.0, np.log(2.0)], atol=1e-9)
-    np.testing.assert_allclose(m.rate_coef, [np.log(3e6), -0.3, np.log(1.5)], atol=1e-9)
+    # no campaign rows: their protocol's terms are zero, and the study's protocol prices a line
+    np.testing.assert_allclose(m.steps_coef, [1.0, 1.5, 0.1, -1.0, np.log(2.0), 0.0], atol=1e-9)
+    np.testing.assert_allclose(m.rate_coef, [np.log(3e6), -0.3, np.log(1.5), 0.0], atol=1e-9)
+    assert m.protocol == "study" and any("protocol" in c for c in m.caveats(2000, 8e5, 1e-3))
     assert m.sigma < 1e-8
     s = m.shear_seconds(2000, 8e5, 1e-3)
     assert s == pytest.approx(np.e * 2000 ** 1.5 * 8e5 ** 0.1 * 1e3 / (3e6 * 2000 ** -0.3), rel=1e-9)
     assert m.limit(s) == pytest.approx(s, rel=1e-6)  # margin exp(3σ) → 1
 
 
-def test_cost_model_of_the_study():
+def test_cost_fit_prices_todays_protocol_from_its_own_rows():
+    """Study rows span N, P, I; campaign rows (today's ramped consolidation, slow start) at one N
+    and two pressures set the protocol's own factors, planted here: 1.8× the particle-steps at
+    0.6× the rate. A line is then priced at the campaign protocol: 3× the study's prediction."""
+    recs = []
+    for N in (500, 1000, 2000, 4000):
+        for P in (1e5, 8e5, 5e6):
+            for I in (1e-3, 1e-2):
+                ps = 2.0 * N ** 1.5 * I ** -1.0
+                recs.append(dict(N=N, P=P, inertial_number=I, model="hertz", particle_steps=ps, wall_s=ps / 1e5))
+    study = K.fit(recs)
+    for P in (8e5, 5e6):
+        ps = 1.8 * 2.0 * 2000 ** 1.5 * 1e3
+        recs.append(dict(N=2000, P=P, inertial_number=1e-3, model="hertz", protocol="campaign",
+                         particle_steps=ps, wall_s=ps / (0.6 * 1e5)))
+    m = K.fit(recs)
+    assert m.protocols == ("study", "campaign") and m.protocol == "campaign"
+    assert m.steps_coef[5] == pytest.approx(np.log(1.8)) and m.rate_coef[3] == pytest.approx(np.log(0.6))
+    assert m.shear_seconds(4000, 1e5, 1e-2) == pytest.approx(3.0 * study.shear_seconds(4000, 1e5, 1e-2))
+    assert not any("protocol" in c for c in m.caveats(2000, 8e5, 1e-3))
+
+
+def test_a_preparation_is_priced_from_its_own_rows_then_its_route_then_the_default():
+    prep = [(2000, "hertz", "aniso/handover", 100.0), (2000, "hertz", "aniso/handover", 140.0),
+            (2000, "hertz", "aniso/aniso-dense", 600.0), (4000, "hertz", "aniso/aniso-dense", 1500.0),
+            (2000, "hertz", "aniso/series-r3", 500.0), (2000, "linear", "iso/iso-loose", 250.0)]
+    recs = [dict(N=N, P=P, inertial_number=1e-3, model="hertz", particle_steps=N ** 1.5, wall_s=N ** 1.5 / 1e5)
+            for N in (500, 1000, 2000, 4000) for P in (1e5, 8e5, 5e6)]
+    m = K.fit(recs, prep)
+    b = m.steps_coef[1]
+    assert m.prep_seconds(2000, "hertz", preparation="aniso/handover") == pytest.approx(120.0)   # the mean
+    assert m.prep_seconds(8000, "hertz", preparation="aniso/aniso-dense") == pytest.approx(1500.0 * 2 ** b)
+    # a fabric-series member without rows: the strain route's other states at the nearest N
+    assert [r[2] for r in m.prep_rows(2000, "hertz", "aniso/series-r1")] == ["aniso/aniso-dense", "aniso/series-r3"]
+    assert m.prep_seconds(2000, "hertz", preparation="aniso/series-r1") == pytest.approx(550.0)
+    # a product no named preparation makes: the default preparation's rows
+    assert m.prep_seconds(2000, "hertz", preparation="aniso/other") == pytest.approx(120.0)
+    # another model's rows of the preparation: its measured rows, not the Hertz default's
+    assert m.prep_seconds(2000, "linear", preparation="iso/iso-loose") == pytest.approx(250.0)
+    assert K.preparation_key("aniso", "aniso-loose") == K.preparation_key("aniso", "handover") == "aniso/handover"
+    assert K.preparation_key("iso", "iso-dense") == "iso/handover" and K.preparation_key("aniso", "dense") == "aniso/dense"
+
+
+def test_cost_model_of_the_study_and_the_campaigns():
     m = K.load()
-    a, b, c, d, e = m.steps_coef
+    a, b, c, d, e, f = m.steps_coef
     # steps to the plateau ∝ 1/I (a fixed strain at a rate ∝ I); particle-steps grow faster than N
     assert -1.2 < d < -0.6 and 1.2 < b < 2.0
     assert e > 0  # the linear model's smaller time step costs more steps
     assert 0.1 < m.sigma < 1.0
+    # today's protocol (ramp, slow start) costs more than the study's step confinement
+    assert m.protocol == "campaign" and m.shear_seconds(2000, 8e5, 1e-3) > m.shear_seconds(2000, 8e5, 1e-3, protocol="study")
     # every measured run is inside its predicted time limit
     for r in (r for r in K.read_table() if r["stage"] == "shear"):
-        assert float(r["wall_s"]) < m.limit(m.shear_seconds(float(r["N"]), float(r["P_Pa"]),
-                                                            float(r["inertial_number"]), r["model"]))
+        assert float(r["wall_s"]) < m.limit(m.shear_seconds(float(r["N"]), float(r["P_Pa"]), float(r["inertial_number"]),
+                                                            r["model"], protocol=r["protocol"]))
     assert m.caveats(2000, 8e5, 1e-3) == []
     assert m.caveats(200, 8e5, 1e-3, boundary="periodic") == [
         "N=200 outside the measured 500 .. 8000", "boundary=periodic not measured (priced like walls)"]
@@ -452,14 +500,18 @@ def test_cost_table_is_the_only_input_and_the_preparation_is_measured(tmp_path):
     table = tmp_path / "cost_table.csv"
     table.write_text(open(K.TABLE).read())
     m = K.load(str(table))
-    n0, model, s0 = next(r for r in m.prepare if r[1] == "hertz")
+    table.write_text("".join(ln for ln in open(K.TABLE) if not ln.startswith("prepare,")
+                             or ",bench," in ln))          # the prep-bench row alone
+    m = K.load(str(table))
+    n0, model, prep, s0 = next(r for r in m.prepare if r[1] == "hertz")
+    assert prep == K.DEFAULT_PREPARATION
     assert m.prep_seconds(n0, "hertz") == pytest.approx(s0, rel=1e-12)
     assert m.prep_seconds(2 * n0, "hertz") == pytest.approx(s0 * 2 ** m.steps_coef[1], rel=1e-12)
     assert m.prep_seconds(n0, "linear") == pytest.approx(s0 * np.exp(m.steps_coef[4]), rel=1e-12)
     assert any("preparation of model=linear not measured" in c for c in m.caveats(2000, 8e5, 1e-3, "linear"))
     K.set_prepare_row(int(n0), "hertz", 123, 99.5, "make prep-bench N=2000 SEED=1", path=str(table))
     rows = [r for r in K.read_table(str(table)) if r["stage"] == "prepare"]
-    assert [(r["model"], r["wall_s"]) for r in rows] == [("hertz", "99.5")]
+    assert [(r["model"], r["protocol"], r["wall_s"]) for r in rows] == [("hertz", "bench", "99.5")]
     assert K.load(str(table)).prep_seconds(n0, "hertz") == pytest.approx(99.5)
     assert table.read_text().startswith("# Measured costs")            # its documentation is kept
 
@@ -642,3 +694,55 @@ def test_one_table_runner_for_batch_study_and_slurm(fake_make, in_tmp, monkeypat
     assert study.main(["--plan", "quick", "--make", fake_make]) == 0
     assert len(_calls(in_tmp)) == made                   # finished settings are skipped, not rebuilt
 
+
+
+def _measured(path, kind, prm, **summary):
+    from postprocess.contract.writer import RunWriter
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    w = RunWriter(path, kind=kind, parameters=dict(n_particles=2000, model="hertz", packing="aniso", **prm))
+    w.write_particles(np.arange(2), np.full(2, 1e-4))
+    w.set_box()
+    w.summary(resumed_at_steps=[], **summary)
+    w.finish()
+    return path
+
+
+def test_campaign_rows_come_from_finished_products_of_todays_protocol(tmp_path):
+    """``make cost-table COST_RUNS=...``: a shear row per finished triaxial product of the default
+    ramp, a prepare row per compressed product with its settling; a step confinement, another
+    ramp, a resumed run and a copy of a product measure nothing more."""
+    from yade_scripts.scene.params import RAMP_STEPS_PER_DECADE
+    d = tmp_path / "runs" / "aniso-N2000-s1" / "hertz"
+    _measured(str(d / "settled.h5"), "settle", {}, steps=1000, wall_seconds_last_run=10.0)
+    _measured(str(d / "compressed-aniso-dense.h5"), "compress", {"route": "strain", "command": "compress --ratio -0.4,x"}, steps=4000,
+              wall_seconds_last_run=50.0)
+    tri = dict(consolidation="ramp", boundary="walls", ramp_steps_per_decade=RAMP_STEPS_PER_DECADE, dt_safety=0.5,
+               record_strain=1e-3, P=8e5, inertial_number=1e-3, command="make triaxial P=800")
+    _measured(str(d / "triax_P800_I1e-3_aniso-dense.h5"), "triaxial", tri, steps_total=20000,
+              wall_seconds_last_run=200.0)
+    _measured(str(d / "triax_P800_I1e-3_step.h5"), "triaxial", dict(tri, consolidation="step"), steps_total=9000,
+              wall_seconds_last_run=90.0)
+    _measured(str(d / "triax_P5000_I1e-3.h5"), "triaxial", dict(tri, ramp_steps_per_decade=2 * RAMP_STEPS_PER_DECADE),
+              steps_total=40000, wall_seconds_last_run=400.0)
+    from postprocess.contract.writer import RunWriter
+    w = RunWriter(str(d / "triax_P1600_I1e-3.h5"), kind="triaxial", parameters=dict(n_particles=2000, model="hertz", **tri))
+    w.write_particles(np.arange(2), np.full(2, 1e-4))
+    w.set_box()
+    w.summary(resumed_at_steps=[12000], steps_total=30000, wall_seconds_last_run=100.0)
+    w.finish()
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    shutil.copy(d / "triax_P800_I1e-3_aniso-dense.h5", copy / "triax_P800_I1e-3_aniso-dense.h5")
+    rows = K.rows_from_runs([str(tmp_path / "runs"), str(copy)])
+    shear = [r for r in rows if r["stage"] == "shear"]
+    prep = [r for r in rows if r["stage"] == "prepare"]
+    assert [(r["P_Pa"], r["particle_steps"], r["wall_s"], r["protocol"]) for r in shear] == [
+        ("800000", 2000 * 20000, "200.00", "campaign")]
+    assert [(r["preparation"], r["particle_steps"], r["wall_s"]) for r in prep] == [
+        ("aniso/aniso-dense", 2000 * 5000, "60.0")]
+    table = tmp_path / "cost_table.csv"
+    rows = K.read_table() + rows
+    shutil.copy(K.TABLE, table)
+    K.write_table(rows, str(table))
+    back = [r for r in K.read_table(str(table)) if r["stage"] == "prepare" and r["protocol"] == "campaign"]
+    assert back[-1]["command"] == "compress --ratio -0.4,x"   # a comma, quoted

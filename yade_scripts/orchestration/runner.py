@@ -219,7 +219,7 @@ def estimate_line(camp, jobs):
     except Exception as e:  # an estimate is advice: a missing cost model must not stop the campaign
         return f"no cost estimate ({type(e).__name__}: {e})"
     return ("estimate, " + slurm.summary(prep, shear, 1, jobs, "JOBS").replace("campaign: ", "")
-            + " (cost model of docs/study.md; `make slurm DRY_RUN=1` itemises it)")
+            + " (the cost model of yade_scripts/orchestration/cost_table.csv; `make slurm DRY_RUN=1` itemises it)")
 
 
 def _reason(log_path, returncode):

@@ -102,6 +102,11 @@ def summary(prep, shear, cpus, slots, slots_name="MAX_PARALLEL"):
             f"wall time {K.duration(wall)} at {slots_name}={slots} (one-core speed; CPUS={cpus} reserved per task)")
 
 
+def _prep_key(run):
+    """The cost model's name of the state a run's preparation makes (``aniso/aniso-dense``)."""
+    return K.preparation_key(run.packing, run.preparation)
+
+
 def estimate(camp, state_lines, lines, settings, model=None):
     """Predicted seconds per task and the printed campaign estimate.
 
@@ -111,19 +116,25 @@ def estimate(camp, state_lines, lines, settings, model=None):
         ``{state line: s}``, ``{line: s}`` (one core) and the text printed before submission.
     """
     model = model or K.load()
-    prep = {ln: model.prep_seconds(camp.lines[ln].run.N, camp.lines[ln].run.model, camp.lines[ln].run.boundary)
-            for ln in state_lines}
+    prep = {ln: model.prep_seconds(camp.lines[ln].run.N, camp.lines[ln].run.model, camp.lines[ln].run.boundary,
+                                   _prep_key(camp.lines[ln].run)) for ln in state_lines}
     shear = {ln: model.shear_seconds(camp.lines[ln].run.N, camp.lines[ln].P, camp.lines[ln].I,
                                      camp.lines[ln].run.model, camp.lines[ln].run.boundary) for ln in lines}
     cpus, slots = settings["CPUS"], settings["MAX_PARALLEL"]
-    out = [f"slurm: cost model fitted on {model.n_records} measured shears (yade_scripts/orchestration/cost_table.csv), "
+    out = [f"slurm: cost model fitted on {model.n_records} measured shears (yade_scripts/orchestration/cost_table.csv, "
+           f"protocols {', '.join(model.protocols)}; {len(model.prepare)} measured preparations), "
            f"residual SD {model.sigma:.2f} in ln(seconds); time limits = prediction × "
            f"{K.math.exp(K.MARGIN_SIGMAS * model.sigma):.1f}, at least {K.MIN_LIMIT_S / 60:.0f} min"]
     caveats = set()
     for ln, s in prep.items():
         r = camp.lines[ln].run
-        out.append(f"  state of line {ln:>3}: {r.packing} N={r.N} seed={r.seed} {r.model}: "
-                   f"predicted {s / 60:.1f} min (make prep-bench's measurement, scaled)")
+        key, used = _prep_key(r), model.prep_rows(r.N, r.model, _prep_key(r))
+        names = sorted({u[2] for u in used})
+        what = f"{names[0]} {used[0][1]}" if len(names) == 1 else f"{used[0][1]} states of its route ({', '.join(names)})"
+        out.append(f"  state of line {ln:>3}: {key} N={r.N} seed={r.seed} {r.model}: predicted {s / 60:.1f} min "
+                   f"(the mean of {len(used)} measured {what} at N={used[0][0]:g}{'' if used[0][0] == r.N else ', scaled'})")
+        if names != [key] or used[0][1] != r.model:
+            caveats.add(f"the preparation {key} of model={r.model} not measured (priced as {what})")
     for ln, s in shear.items():
         line = camp.lines[ln]
         out.append(f"  line {ln:>3}: N={line.run.N} P={layout.fmt_kPa(line.P)} kPa I={layout.fmt_I(line.I)} "

@@ -82,6 +82,10 @@ RANGES = {
 #: only costs runs that have not reached one.
 MAX_STRAIN = 0.3
 
+#: steps per decade of pressure of the default consolidation's ramp: doubled, the state at P moved
+#: by less than its seed scatter (docs/consolidation.md)
+RAMP_STEPS_PER_DECADE = 10_000
+
 #: inertial number above which the shear is no longer quasi-static: the strength it
 #: measures is rate-dependent (docs/study.md charts q/p against I)
 I_QUASI_STATIC = 3.0e-3

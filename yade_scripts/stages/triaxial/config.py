@@ -24,9 +24,8 @@ from yade_scripts.stages.triaxial import softening
 PREPARATIONS = ("settle+compress", "none")
 #: the spheres' rotations (``ROTATIONS=``): free, or blocked (a verification aid, not physics)
 ROTATIONS = ("free", "blocked")
-#: steps per decade of pressure of the default consolidation's ramp: doubled, the state at P moved
-#: by less than its seed scatter (docs/consolidation.md)
-RAMP_STEPS_PER_DECADE = 10_000
+#: steps per decade of pressure of the default consolidation's ramp (its one definition: params)
+RAMP_STEPS_PER_DECADE = PRM.RAMP_STEPS_PER_DECADE
 
 
 @dataclass(frozen=True)
