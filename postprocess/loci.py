@@ -33,6 +33,7 @@ from postprocess import locus_stats as LS
 from postprocess.yieldpoint import peak as PK
 from postprocess.contract import schema
 from postprocess.contract import tables as TBL
+from postprocess.contract.h5md import Product, SchemaError
 from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHODS, PlateauNotReached, detect_plateau, peak_yield,
                       sliding_yield, strain_yield)
 from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, elastic_summary, find_triaxial, load_triaxial
@@ -99,6 +100,7 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
     eps = curves.series.get("fabric_eps")
     if eps is not None and len(eps):
         row["fabric_eps0"] = float(eps[0])  # the ε the test starts from (the theory's input)
+    row["phi_bulk_state"] = state_phi_bulk(curves.path, prm)
     if curves.q_T is None:
         row.update(status="error", reason="no stress_tangential: q_T unavailable")
     else:
@@ -138,6 +140,22 @@ def run_row(curves, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
         row["eps_q_fixed"] = FIXED_STRAIN   # the record ends before it: NaN (p, q)
     row.update(elastic_columns(elastic_summary(curves.fine, s), s.get("p_dev_rms", 0.0)))
     return row
+
+
+def state_phi_bulk(path, prm):
+    """The bulk solid fraction of the prepared state a triaxial product at ``path`` started from:
+    ``phi_bulk_final`` of the compressed product beside its input checkpoint (``input_file``,
+    relative to the product's folder: ``compressed-aniso-dense.yade.gz`` → ``.h5``); NaN if
+    that product is not there or records none."""
+    name = str(prm.get("input_file", ""))
+    if not name.endswith(".yade.gz"):
+        return np.nan
+    upstream = os.path.join(os.path.dirname(os.path.abspath(path)), name[: -len(".yade.gz")] + ".h5")
+    try:
+        with Product(upstream) as pr:
+            return float(pr.summary.get("phi_bulk_final", np.nan))
+    except (OSError, SchemaError, ValueError, KeyError):
+        return np.nan
 
 
 def mark_duplicates(rows, inputs, log=None):
@@ -219,11 +237,12 @@ def _intervals(pt, g):
     iq = LS.point_interval(col["q_Pa"], col["q_err_Pa"])
     pt.update(ci_source=iq["source"], ci_dof=float(iq["dof"]), p_ci95_Pa=ip["half_width"],
               q_ci95_Pa=iq["half_width"], q_over_p_ci95=LS.point_interval(qp, qp_err)["half_width"])
-    eps = np.array([r["fabric_eps0"] for r in g], float)
-    eps = eps[np.isfinite(eps)]
-    if eps.size:
-        pt["fabric_eps0"] = float(eps.mean())
-        pt["fabric_eps0_err"] = float(eps.std(ddof=1) / np.sqrt(eps.size)) if eps.size >= 2 else 0.0
+    for col in ("fabric_eps0", "phi_bulk_state"):
+        v = np.array([r.get(col, np.nan) for r in g], float)   # a table of an older version has no phi_bulk_state
+        v = v[np.isfinite(v)]
+        if v.size:
+            pt[col] = float(v.mean())
+            pt[col + "_err"] = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size >= 2 else 0.0
 
 
 def fit_line(p, q, q_err=None, intercept=False):
@@ -323,10 +342,11 @@ def fit_points(points, rows=None):
         row = _blank(TBL.LOCI_CURVATURE)
         row.update(dict(zip(FIT_KEYS, key)))
         row.update({c.name: pw[c.name] for c in TBL.LOCI_CURVATURE if c.name in pw and c.name not in FIT_KEYS})
-        eps = np.array([points[i]["fabric_eps0"] for i in idx], float)
         w = np.array([points[i]["n_seeds"] for i in idx], float)
-        ok = np.isfinite(eps)
-        row["fabric_eps0"] = float(np.average(eps[ok], weights=w[ok])) if ok.any() else np.nan
+        for col in ("fabric_eps0", "phi_bulk_state"):
+            v = np.array([points[i].get(col, np.nan) for i in idx], float)
+            ok = np.isfinite(v)
+            row[col] = float(np.average(v[ok], weights=w[ok])) if ok.any() else np.nan
         row["curved"] = -1 if not np.isfinite(pw["b"]) else int(pw["b_pvalue"] < 1 - LS.CONFIDENCE)
         sl = [lc for lc in per_seed.get(key, []) if np.all(lc[3] > 0) and np.all(np.isfinite(lc[2]))]
         bs = LS.curvature_over_seeds(sl)

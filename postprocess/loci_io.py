@@ -100,15 +100,21 @@ def write_csv_table(cols, spec, path):
 
 
 def read_csv_table(path, spec):
-    """Read a table written by :func:`write_csv_table` (its header must be ``spec``'s columns)."""
+    """Read a table written by :func:`write_csv_table` (its header must be ``spec``'s columns,
+    but for those of :data:`~postprocess.contract.tables.ADDED_SINCE_7` a table of version 7
+    lacks: they read as NaN)."""
     with open(path, newline="") as fh:
         rd = csv.reader(fh)
         head = next(rd)
-        if head != [c.name for c in spec]:
+        if head not in ([c.name for c in spec], [c.name for c in spec if c.name not in TBL.ADDED_SINCE_7]):
             raise ValueError(f"{path}: columns {head} != schema {[c.name for c in spec]}")
         rows = list(rd)
     cols = {}
-    for j, c in enumerate(spec):
+    for c in spec:
+        if c.name not in head:
+            cols[c.name] = np.full(len(rows), np.nan)
+            continue
+        j = head.index(c.name)
         vals = [r[j] for r in rows]
         if c.dtype == "f":
             cols[c.name] = np.array([float(v) for v in vals], float)

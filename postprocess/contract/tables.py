@@ -28,8 +28,12 @@ from dataclasses import dataclass
 
 #: 2: compaction_end column (a sweep key) added; 3: preparation, packing_id and rotations keys, peak columns
 #: from the shear's control ticks; 5: boundary key (walls | periodic); 6: 95 % intervals (points, fits),
-#: fabric_eps0, curvature and trend tables (postprocess.locus_stats); 7: the fixed-strain yield columns
-LOCI_VERSION = 7
+#: fabric_eps0, curvature and trend tables (postprocess.locus_stats); 7: the fixed-strain yield columns;
+#: 8: phi_bulk_state (the prepared state's density) in the runs, points and curvature tables
+LOCI_VERSION = 8
+#: columns added since version 7: a table written before lacks them and reads them as NaN
+#: (its runs' upstream products may be gone; the value is unknown, not zero)
+ADDED_SINCE_7 = frozenset({"phi_bulk_state", "phi_bulk_state_err"})
 LOCI = "/loci"
 
 
@@ -49,9 +53,10 @@ _SWEEP = (
     Column("model", "1", "s", "contact model: hertz | linear"),
     Column("N", "1", "i", "number of spheres"),
     Column("inertial_number", "1", "f", "target inertial number of the shear stage"),
-    Column("compaction_end", "1", "s", "the compression's preparation: handover (load hand-over, the default) | "
-           "dense (frictionless densification) | walls (strain-rate compaction, walls at rest) | servo "
-           "(strain-rate compaction, servo at p_cap) | none (not compressed: PREP=none)"),
+    Column("compaction_end", "1", "s", "the prepared state (the product its PREPARATION makes): handover (the "
+           "load hand-over, the default; the corners aniso-loose and iso-dense) | aniso-dense | iso-loose | "
+           "series-r<r> (the fabric series) | dense (frictionless densification) | walls, servo (older "
+           "strain-rate compactions) | none (not compressed: PREP=none)"),
     Column("preparation", "1", "s", "what was done to the packing before confinement: "
            "settle+compress | none (tested as it is)"),
     Column("packing_id", "1", "s", "identity of a user's packing: its file's content hash (the run "
@@ -93,6 +98,8 @@ LOCI_RUNS = _SWEEP + (
     Column("p_fixed_Pa", "Pa", "f", "p at the fixed strain (mean of the records within its window; NaN if "
            "the record ends before it)"),
     Column("q_fixed_Pa", "Pa", "f", "paper's q at the fixed strain"),
+    Column("phi_bulk_state", "1", "f", "bulk solid fraction of the prepared state the test starts from (its "
+           "compressed product's phi_bulk_final, at the hand-over pressure; NaN if that product is not beside it)"),
     Column("fabric_eps0", "1", "f", "fabric anisotropy ε at the start of the triaxial test (first record; "
            "NaN if not recorded)"),
     # the elastic limit of the product's /summary (postprocess.yieldpoint.elastic; docs/yield.md): NaN for
@@ -130,6 +137,8 @@ LOCI_POINTS = _SWEEP + (
     Column("q_over_p_ci95", "1", "f", "half-width of the 95 % interval of the seed mean of q/p"),
     Column("fabric_eps0", "1", "f", "mean over seeds of ε at the start of the triaxial test"),
     Column("fabric_eps0_err", "1", "f", "its SD/sqrt(n) (0 for one seed)"),
+    Column("phi_bulk_state", "1", "f", "mean over seeds of the prepared state's bulk solid fraction"),
+    Column("phi_bulk_state_err", "1", "f", "its SD/sqrt(n) (0 for one seed)"),
 )
 
 LOCI_FITS = (
@@ -137,7 +146,8 @@ LOCI_FITS = (
     Column("model", "1", "s", "contact model"),
     Column("N", "1", "i", "number of spheres"),
     Column("inertial_number", "1", "f", "inertial number"),
-    Column("compaction_end", "1", "s", "the compression's preparation: handover | dense | walls | servo | none"),
+    Column("compaction_end", "1", "s", "the prepared state: handover | aniso-dense | iso-loose | series-r<r> | dense | "
+           "walls | servo | none"),
     Column("preparation", "1", "s", "settle+compress | none"),
     Column("packing_id", "1", "s", "content hash of a user's packing (empty for generated ones)"),
     Column("rotations", "1", "s", "free | blocked"),
@@ -161,6 +171,7 @@ LOCI_FITS = (
 #: keyed as the fits (the columns before ``fit``), one row per packing
 LOCI_CURVATURE = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
     Column("fabric_eps0", "1", "f", "the packing's ε at the start of its triaxial tests (mean over points)"),
+    Column("phi_bulk_state", "1", "f", "the prepared state's bulk solid fraction (mean over points)"),
     Column("n_points", "1", "i", "sweep points fitted"),
     Column("p_ref_Pa", "Pa", "f", "reference pressure of q = q_ref (p/p_ref)^b: geometric mean of p"),
     Column("q_ref_Pa", "Pa", "f", "q of the power law at p_ref"),

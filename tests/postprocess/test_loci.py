@@ -286,3 +286,51 @@ def test_the_elastic_limit_is_measured_again_on_the_fine_records(tmp_path):
     no_creep = EL.product_limit(rec.eps_q, rec.q, rec.p, rec.eps_q, rec.dissipation, np.full(rec.eps_q.size, rec.volume))
     assert want.value != pytest.approx(no_creep.value, rel=1e-4)     # the creep rate was used
     assert abs(want.value - 0.5) > 0.3                                # not the stored value
+
+
+def test_each_point_names_its_prepared_states_density(tmp_path):
+    """φ_bulk of the state a test started from comes from the compressed product beside its input
+    checkpoint (as ``input_file`` names it); points and curvature rows average it over seeds; a
+    test whose compressed product is not there says NaN, not another state's value."""
+    from postprocess.contract.writer import RunWriter
+    root = tmp_path / "runs"
+    phis = {1: 0.636, 2: 0.638}
+    for seed, phi in phis.items():
+        for P in (100e3, 400e3, 1600e3):
+            path = triax_path(root, "aniso", P, seed=seed)
+            write_triaxial(path, P=P, packing="aniso", seed=seed, qT_inf=0.15 * P, qN_inf=0.2 * P, n=400,
+                           noise_seed=seed, extra_parameters={"input_file": "compressed-aniso-dense.yade.gz",
+                                                              "compaction_end": "aniso-dense"})
+        w = RunWriter(os.path.join(os.path.dirname(path), "compressed-aniso-dense.h5"), kind="compress",
+                      parameters={"n_particles": 2})
+        w.write_particles(np.arange(2), np.full(2, 1e-4))
+        w.set_box()
+        w.summary(phi_bulk_final=phi)
+        w.finish()
+    lone = triax_path(tmp_path / "lone", "aniso", 800e3, seed=1)
+    write_triaxial(lone, P=800e3, packing="aniso", qT_inf=0.1 * 800e3, n=400,
+                   extra_parameters={"input_file": "compressed-aniso-dense.yade.gz"})
+    assert np.isnan(loci.run_row(loci.load_triaxial(lone))["phi_bulk_state"])
+    t = loci.build(loci.find_triaxial(str(root)))
+    assert sorted(set(np.round(t["runs"]["phi_bulk_state"], 6))) == [0.636, 0.638]
+    pts = t["points"]
+    np.testing.assert_allclose(pts["phi_bulk_state"], 0.637)
+    np.testing.assert_allclose(pts["phi_bulk_state_err"], 0.001)      # SD/sqrt(2) of 0.636, 0.638
+    assert list(pts["compaction_end"]) == ["aniso-dense"] * 3
+    np.testing.assert_allclose(t["curvature"]["phi_bulk_state"], 0.637)
+
+
+def test_a_table_of_the_previous_version_reads_its_new_columns_as_unknown(tmp_path):
+    """The committed tables of version 7 have no phi_bulk_state (their runs are gone): NaN; a
+    table missing any other column is still refused, naming the file."""
+    import csv
+    committed = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "figures", "loci_points.csv")
+    pts = loci_io.read_csv_table(committed, TBL.LOCI_POINTS)
+    assert len(pts["packing"]) and np.isnan(pts["phi_bulk_state"]).all() and np.isfinite(pts["q_Pa"]).all()
+    with open(committed, newline="") as fh:
+        rows = list(csv.reader(fh))
+    cut = tmp_path / "cut.csv"
+    with open(cut, "w", newline="") as fh:
+        csv.writer(fh).writerows([r[:-1] for r in rows])       # fabric_eps0_err dropped
+    with pytest.raises(ValueError, match="cut.csv: columns"):
+        loci_io.read_csv_table(str(cut), TBL.LOCI_POINTS)
