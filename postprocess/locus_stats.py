@@ -44,6 +44,11 @@ Tests
       curvature is distinguishable from zero at 95 %" when its p-value is below 0.05, i.e.
       the 95 % interval of b excludes 1. A cohesion-like intercept also gives b ≠ 1: read b
       beside the intercept fit's c;
+    * difference of two states (:func:`curvature_difference`): Δb = b_a − b_b of two power
+      fits with the standard error √(σ_a² + σ_b²), Student's t with the Welch–Satterthwaite
+      degrees of freedom of the two fits' own (a fit whose error bars were taken as known
+      counts as infinitely many), the 95 % interval and the p-value of Δb = 0. The paper's
+      claim at one density is b(anisotropic) < b(isotropic);
     * trend with ε (:func:`curvature_trend`): a weighted regression of b on the packings'
       ε (weights 1/σ_b²), the same scale rule; the slope db/dε with its interval and the
       p-value of db/dε = 0. The paper's claim (anisotropy bends the locus down as p grows)
@@ -271,6 +276,48 @@ def curvature_over_seeds(seed_loci, confidence=CONFIDENCE):
 # ------------------------------------------------------------------------------------------
 # across packings
 # ------------------------------------------------------------------------------------------
+def _fit_dof(fit):
+    """Degrees of freedom of a fit's parameter errors: its residual dof when the scatter scaled
+    them (χ²_red > 1), else infinite (the error bars taken as known)."""
+    return float(fit["dof"]) if float(fit.get("chi2_red", np.nan)) > 1 else np.inf
+
+
+def curvature_difference(fit_a, fit_b, confidence=CONFIDENCE):
+    """The difference Δb = b_a − b_b of two states' power-law exponents, and the test of Δb = 0.
+
+    Parameters
+    ----------
+    fit_a, fit_b : dict
+        :func:`fit_power` results of the two loci (independent: other packings, other runs).
+
+    Returns
+    -------
+    dict
+        ``delta_b, delta_b_err, dof`` (Welch–Satterthwaite; inf when both error bars were taken
+        as known), ``delta_b_lo, delta_b_hi`` (the interval), ``pvalue`` (two-sided, Δb = 0),
+        ``verdict``; NaN and a verdict saying why if either fit has no b.
+    """
+    out = {"delta_b": np.nan, "delta_b_err": np.nan, "dof": np.nan, "delta_b_lo": np.nan, "delta_b_hi": np.nan,
+           "pvalue": np.nan}
+    if not (np.isfinite(fit_a["b"]) and np.isfinite(fit_b["b"])):
+        out["verdict"] = "no difference: a state has no fitted curvature"
+        return out
+    va, vb = float(fit_a["b_err"]) ** 2, float(fit_b["b_err"]) ** 2
+    na, nb = _fit_dof(fit_a), _fit_dof(fit_b)
+    terms = (va ** 2 / na if np.isfinite(na) else 0.0) + (vb ** 2 / nb if np.isfinite(nb) else 0.0)
+    dof = (va + vb) ** 2 / terms if terms > 0 else np.inf
+    se = float(np.sqrt(va + vb))
+    d = float(fit_a["b"] - fit_b["b"])
+    dist = stats.t(dof) if np.isfinite(dof) else stats.norm()
+    half = float(dist.ppf(0.5 + confidence / 2)) * se
+    pv = float(2 * dist.sf(abs(d) / se)) if se > 0 else (0.0 if d else 1.0)
+    out.update(delta_b=d, delta_b_err=se, dof=dof, delta_b_lo=d - half, delta_b_hi=d + half, pvalue=pv)
+    yes = pv < 1 - confidence
+    out["verdict"] = (f"the two curvatures {'differ' if yes else 'do not differ distinguishably'} at "
+                      f"{100 * confidence:g} %: Δb = {d:.3f} [{d - half:.3f}, {d + half:.3f}], p-value {pv:.3g}")
+    return out
+
+
 def curvature_trend(eps, b, b_err, confidence=CONFIDENCE):
     """Weighted regression b = b₀ + (db/dε) ε over packings, and the test of db/dε = 0.
 

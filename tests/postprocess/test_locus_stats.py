@@ -106,6 +106,38 @@ def test_mohr_coulomb_slope_through_the_origin_recovered_at_the_stated_coverage(
     assert np.mean([f["M_lo"] <= m <= f["M_hi"] for f in fi]) >= MIN_COVERAGE
 
 
+def test_a_planted_difference_in_curvature_between_two_states_is_found_at_the_stated_coverage():
+    """The paper's claim as a test: two independent states, b = 0.90 and 1.00 (a bent and a straight
+    locus at one density); the interval of Δb covers −0.10 at its rate and excludes 0 in most
+    campaigns; two straight states differ falsely at most at the test's size."""
+    rng = np.random.default_rng(21)
+    diffs = [LS.curvature_difference(LS.fit_power(*campaign(rng, b=0.90)), LS.fit_power(*campaign(rng, b=1.00)))
+             for _ in range(N_REAL)]
+    assert np.mean([d["delta_b_lo"] <= -0.10 <= d["delta_b_hi"] for d in diffs]) >= MIN_COVERAGE
+    assert np.median([d["delta_b"] for d in diffs]) == pytest.approx(-0.10, abs=0.01)
+    assert np.mean([d["pvalue"] < 0.05 for d in diffs]) >= 0.8
+    assert diffs[0]["verdict"].startswith("the two curvatures differ at 95 %: Δb = -0.")
+    null = [LS.curvature_difference(LS.fit_power(*campaign(rng)), LS.fit_power(*campaign(rng)))
+            for _ in range(N_REAL)]
+    assert np.mean([d["pvalue"] < 0.05 for d in null]) <= 1 - MIN_COVERAGE
+    assert np.mean([d["delta_b_lo"] <= 0 <= d["delta_b_hi"] for d in null]) >= MIN_COVERAGE
+
+
+def test_curvature_difference_closed_form_and_a_missing_fit():
+    """Two fits with known error bars (χ²_red ≤ 1): a normal interval of √(σ_a² + σ_b²); one fit
+    scaled by its scatter: Student's t with its residual dof alone; no b: said, not a number."""
+    a = {"b": 0.9, "b_err": 0.03, "dof": 5.0, "chi2_red": 0.5}
+    b = {"b": 1.0, "b_err": 0.04, "dof": 5.0, "chi2_red": 0.8}
+    d = LS.curvature_difference(a, b)
+    assert d["delta_b"] == pytest.approx(-0.1) and d["delta_b_err"] == pytest.approx(0.05) and d["dof"] == np.inf
+    assert d["delta_b_hi"] == pytest.approx(-0.1 + stats.norm.ppf(0.975) * 0.05)
+    assert d["pvalue"] == pytest.approx(2 * stats.norm.sf(2.0))
+    d = LS.curvature_difference(dict(a, chi2_red=2.0), dict(b, b_err=0.0))
+    assert d["dof"] == pytest.approx(5.0) and d["pvalue"] == pytest.approx(2 * stats.t(5).sf(0.1 / 0.03))
+    none = LS.curvature_difference(a, {"b": np.nan, "b_err": np.nan, "dof": np.nan})
+    assert np.isnan(none["delta_b"]) and "no fitted curvature" in none["verdict"]
+
+
 def test_exact_locus_and_bad_input():
     p = PRESSURES
     f = LS.fit_power(p, 0.3 * P_REF * (p / P_REF) ** 0.9, np.zeros(7), np.full(7, 1.0))
