@@ -39,9 +39,14 @@ which can raise its yield ratio and fake a curvature.
 The fabric trend (:func:`seed_trend`): the exponent of every seed's own locus regressed on
 that seed's ε, over the seeds of all packings of one model, N, I and boundary.
 
+The paper's claim (:func:`claim`): under each measure, the exponent of the anisotropic dense
+state's locus against the isotropic dense state's, at one model, N and I
+(:func:`postprocess.locus_stats.curvature_difference`): Δb with its interval and p-value.
+
 Output: one LOCI_MEASURES row per (packing …, measure) in ``STEM_measures.csv``
 (:data:`postprocess.contract.tables.LOCI_MEASURES`), one LOCI_MEASURES_TREND row per measure in
-``STEM_measures_trend.csv``, and the verdicts in words.
+``STEM_measures_trend.csv``, one LOCI_CLAIM row per measure and (model, N, I) that has both
+states in ``STEM_measures_claim.csv``, and the verdicts in words.
 """
 from __future__ import annotations
 
@@ -133,6 +138,58 @@ def summarise(rows, min_P_Pa=0.0):
                 row.update(M=o["M"], M_lo=o["M_lo"], M_hi=o["M_hi"])
             out.append(row)
     return out
+
+
+#: the two states of the paper's claim, as (packing, compaction_end): the anisotropic dense corner
+#: and the isotropic dense one (PREPARATION=iso-dense is the iso hand-over; docs/preparations.md)
+CLAIM_STATES = (("aniso", "aniso-dense"), ("iso", "handover"))
+#: the keys within which the two states are compared
+CLAIM_KEYS = ("model", "N", "inertial_number", "rotations", "boundary")
+
+
+def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
+    """LOCI_CLAIM rows: under each measure, Δb = b(state a) − b(state b) of the two states' loci
+    at one model, N, I, rotation setting and boundary (generated packings only).
+
+    Parameters
+    ----------
+    rows : list of dict
+        LOCI_RUNS rows.
+    min_P_Pa : float
+        Points below this confining pressure are left out [Pa].
+    states : pair of (packing, compaction_end)
+        The two states (default :data:`CLAIM_STATES`).
+    """
+    out = []
+    for measure in MEASURES:
+        mr = measure_rows(rows, measure, min_P_Pa)
+        points = loci.aggregate(mr)
+        if not points:
+            continue
+        _, curvature = loci.fit_points(points, mr)
+        by_state = {}
+        for c in curvature:
+            if (c["packing"], c["compaction_end"]) in states and not c["packing_id"]:
+                by_state[(c["packing"], c["compaction_end"]) + tuple(c[k] for k in CLAIM_KEYS)] = c
+        for key in sorted({k[2:] for k in by_state}):
+            a, b = (by_state.get(tuple(st) + key) for st in states)
+            if a is None or b is None:
+                continue
+            d = LS.curvature_difference(a, b)
+            row = dict(zip(CLAIM_KEYS, key))
+            row.update(measure=measure, P_min_Pa=min_P_Pa, state_a="/".join(states[0]), state_b="/".join(states[1]),
+                       fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"], phi_bulk_a=a["phi_bulk_state"],
+                       phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"], n_points_b=b["n_points"],
+                       b_a=a["b"], b_b=b["b"], **d)
+            out.append(row)
+    return out
+
+
+def claim_line(r):
+    """One LOCI_CLAIM row in words."""
+    return (f"  {r['measure']:<8} {r['model']} N={r['N']} I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
+            f"{r['state_a']} (ε {r['fabric_eps_a']:.3f}, φ_bulk {r['phi_bulk_a']:.4f}) against {r['state_b']} "
+            f"(ε {r['fabric_eps_b']:.3f}, φ_bulk {r['phi_bulk_b']:.4f}): {r['verdict']}")
 
 
 #: fewest seed loci the fabric trend is fitted to
@@ -257,12 +314,17 @@ def main(argv=None):
     trend = [r for v in a.min_P_kPa for per in (False, True) for r in seed_trend(runs, v * 1e3, per)]
     tpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_trend.csv")
     loci_io.write_csv_table(loci.table_columns(trend, TBL.LOCI_MEASURES_TREND), TBL.LOCI_MEASURES_TREND, tpath)
-    print(f"curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
-          f"95 % intervals; each row's pressures are listed):")
+    print("curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "
+          "95 % intervals; each row's pressures are listed):")
     print(format_rows(rows))
     print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
     print(format_trend(trend))
-    print(f"wrote {path}, {tpath}")
+    claims = [r for v in a.min_P_kPa for r in claim(runs, v * 1e3)]
+    cpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_claim.csv")
+    loci_io.write_csv_table(loci.table_columns(claims, TBL.LOCI_CLAIM), TBL.LOCI_CLAIM, cpath)
+    print("the paper's claim: the anisotropic dense locus against the isotropic dense one (Δb = b_a − b_b):")
+    print("\n".join(claim_line(r) for r in claims) or "  no (model, N, I) has both states")
+    print(f"wrote {path}, {tpath}, {cpath}")
     return 0
 
 

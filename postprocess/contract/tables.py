@@ -248,6 +248,30 @@ LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
     Column("eps_max", "1", "f", "largest seed ε"),
 ) + LOCI_TREND[7:]
 
+#: the paper's claim as a test, per measure: the curvature of the anisotropic dense state against
+#: the isotropic dense state's at one model, N, I (postprocess.loci_measures.claim)
+LOCI_CLAIM = LOCI_TREND[:5] + (
+    Column("measure", "1", "s", "elastic (the default: the paper's elastic limit) | plateau | peak | fixed"),
+    Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
+    Column("state_a", "1", "s", "the anisotropic state, packing/compaction_end (aniso/aniso-dense)"),
+    Column("state_b", "1", "s", "the isotropic state it is set against (iso/handover: the iso-dense corner)"),
+    Column("fabric_eps_a", "1", "f", "ε of state a at the start of its tests (mean over points)"),
+    Column("fabric_eps_b", "1", "f", "ε of state b"),
+    Column("phi_bulk_a", "1", "f", "bulk solid fraction of state a (mean over points)"),
+    Column("phi_bulk_b", "1", "f", "bulk solid fraction of state b"),
+    Column("n_points_a", "1", "i", "pressures of state a's locus"),
+    Column("n_points_b", "1", "i", "pressures of state b's locus"),
+    Column("b_a", "1", "f", "exponent of state a's locus q = q_ref (p/p_ref)^b"),
+    Column("b_b", "1", "f", "exponent of state b's locus"),
+    Column("delta_b", "1", "f", "b_a − b_b (the paper's claim: < 0, the anisotropic locus bends more)"),
+    Column("delta_b_err", "1", "f", "its standard error √(σ_a² + σ_b²)"),
+    Column("dof", "1", "f", "Welch–Satterthwaite degrees of freedom (inf: both error bars known)"),
+    Column("delta_b_lo", "1", "f", "lower end of the 95 % interval of delta_b"),
+    Column("delta_b_hi", "1", "f", "upper end of the 95 % interval of delta_b"),
+    Column("pvalue", "1", "f", "two-sided p-value of delta_b = 0"),
+    Column("verdict", "1", "s", "the test in plain words"),
+)
+
 LOCI_TABLES = {"runs": LOCI_RUNS, "points": LOCI_POINTS, "fits": LOCI_FITS, "curvature": LOCI_CURVATURE,
                "trend": LOCI_TREND}
 

@@ -159,3 +159,39 @@ def test_make_loci_prints_each_verdict_once_and_counts_the_unfitted(tmp_path, ca
     assert "seed loci (a trend over seeds needs 3 or more)" in unfitted[1]
     # the table keeps every row (a figure reads it by its cut)
     assert len(loci_io.read_csv_table(str(tmp_path / "m.csv"), TBL.LOCI_MEASURES)["measure"]) == 12
+
+
+def _state(packing, end, b_elastic, eps, phi, rng, seeds=3):
+    """Runs of one prepared state whose elastic-limit locus is q = 0.1 p (p/800 kPa)^(b − 1)."""
+    rows = []
+    for r in runs(seeds=seeds, rng=rng):
+        P = r["P_Pa"]
+        q = 0.1 * P * (P / 8e5) ** (b_elastic - 1) * (1 + 0.01 * rng.standard_normal())
+        r.update(packing=packing, compaction_end=end, fabric_eps0=eps, phi_bulk_state=phi, p_elastic_Pa=P,
+                 p_elastic_err_Pa=1e-4 * P, q_elastic_Pa=q, q_elastic_err_Pa=0.005 * q)
+        rows.append(r)
+    return rows
+
+
+def test_the_claim_sets_the_anisotropic_dense_locus_against_the_isotropic_dense_one():
+    """A planted Δb = −0.15 under the elastic limit between aniso/aniso-dense and iso/handover is
+    found inside its interval and told apart from 0; a third state (the loose one) is not a side;
+    a model with only one of the two states has no row."""
+    rng = np.random.default_rng(5)
+    rows = (_state("aniso", "aniso-dense", 0.85, 0.028, 0.636, rng) + _state("iso", "handover", 1.0, 0.002, 0.639, rng)
+            + _state("aniso", "handover", 0.7, 0.03, 0.615, rng))
+    lone = _state("aniso", "aniso-dense", 0.85, 0.028, 0.636, rng)
+    for r in lone:
+        r["model"] = "linear"
+    got = {r["measure"]: r for r in LM.claim(rows + lone)}
+    e = got["elastic"]
+    assert (e["state_a"], e["state_b"], e["model"]) == ("aniso/aniso-dense", "iso/handover", "hertz")
+    assert e["delta_b_lo"] <= -0.15 <= e["delta_b_hi"] and e["delta_b_hi"] < 0 and e["pvalue"] < 0.05
+    assert e["delta_b"] == pytest.approx(e["b_a"] - e["b_b"]) and e["b_b"] == pytest.approx(1.0, abs=0.03)
+    assert (e["phi_bulk_a"], e["phi_bulk_b"], e["fabric_eps_a"]) == pytest.approx((0.636, 0.639, 0.028))
+    assert e["verdict"].startswith("the two curvatures differ at 95 %")
+    # the other measures of these runs are straight in both states: no difference found there
+    assert got["fixed"]["pvalue"] > 0.05
+    assert [r["model"] for r in LM.claim(rows + lone)] == ["hertz"] * len(got)
+    cols = loci.table_columns(LM.claim(rows), TBL.LOCI_CLAIM)
+    assert list(cols) == [c.name for c in TBL.LOCI_CLAIM] and len(cols["measure"]) == len(got)
