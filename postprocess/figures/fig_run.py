@@ -108,7 +108,8 @@ def yield_text(path):
     warning = schema.untested_warning(s)
     if warning:
         lines.append(f"  {warning}")
-    lines.append("  " + (elastic_text(s) or "elastic limit: none recorded (a product made before the fine records)"))
+    lines.append("  " + (EL.text(s, detailed=True)
+                         or "elastic limit: none recorded (a product made before the fine records)"))
     if "yield_p" in s:
         tag = "" if s.get("yield_reached") else " [PLATEAU NOT REACHED: partial estimate]"
         lines.append(f"  q_T plateau (the paper's): q/p = {s['yield_q_over_p']:.4f} ± {s['yield_q_over_p_stderr']:.4f}, "
@@ -126,21 +127,6 @@ def yield_text(path):
                  f"rms {s['p_dev_rms']:.2%} (every {prm.get('control_every', '?')} steps); "
                  f"stop: {s.get('stop_reason', '?')}")
     return "\n".join(lines)
-
-
-def elastic_text(s):
-    """The elastic limit of a summary in three lines (``""`` if it has none)."""
-    method = s.get("elastic_limit_method")
-    if method is None:
-        return ""
-    if "elastic_limit_q_over_p" not in s:
-        return f"elastic limit: not found ({method}: {s.get('elastic_limit_not_reached_reason', '?')})"
-    kind, _, level = str(method).partition(":")
-    return (f"elastic limit (the yield point): q/p = {float(s['elastic_limit_q_over_p']):.4f} ± "
-            f"{float(s['elastic_limit_q_over_p_stderr']):.4f} at ε_q = {float(s['elastic_limit_eps_q']):.2e} "
-            f"(σ'_zz/σ'_lat = {float(s['elastic_limit_stress_ratio']):.4f})\n"
-            f"    method {method}: {EL.MEANING.get(kind, kind).format(level=level)}\n"
-            f"    ± is this run's record noise; the seed-to-seed scatter is larger (docs/yield.md, \"Error and rate\")")
 
 
 def main(argv=None):

@@ -551,8 +551,12 @@ MEANING = {"dissipation": "excess frictional dissipation {level} p V over the co
            "first_sliding": "first sliding of an interior contact"}
 
 
-def text(summary):
-    """The elastic limit of a product's ``/summary`` in words (``""`` if it has no entry)."""
+def text(summary, detailed=False):
+    """The elastic limit of a product's ``/summary`` in words (``""`` if it has no entry).
+
+    One line (the stage's report), or with ``detailed`` three: the limit as the run's yield
+    point, its criterion in words, and what its ± is (``make triaxial``'s print).
+    """
     method = summary.get("elastic_limit_method")
     if method is None:
         return ""
@@ -560,7 +564,12 @@ def text(summary):
     meaning = MEANING.get(kind, kind).format(level=level)
     if "elastic_limit_q_over_p" not in summary:
         return f"elastic limit: not found ({method}: {summary.get('elastic_limit_not_reached_reason', '?')})"
-    return (f"elastic limit q/p = {float(summary['elastic_limit_q_over_p']):.4f} ± "
-            f"{float(summary['elastic_limit_q_over_p_stderr']):.4f} (σ'_zz/σ'_lat = "
-            f"{float(summary['elastic_limit_stress_ratio']):.4f}) at ε_q = {float(summary['elastic_limit_eps_q']):.2e} "
-            f"[{method}: {meaning}]")
+    qp = (f"q/p = {float(summary['elastic_limit_q_over_p']):.4f} ± "
+          f"{float(summary['elastic_limit_q_over_p_stderr']):.4f}")
+    ratio = f"σ'_zz/σ'_lat = {float(summary['elastic_limit_stress_ratio']):.4f}"
+    eps = f"ε_q = {float(summary['elastic_limit_eps_q']):.2e}"
+    if detailed:
+        return (f"elastic limit (the yield point): {qp} at {eps} ({ratio})\n"
+                f"    method {method}: {meaning}\n"
+                f"    ± is this run's record noise; the seed-to-seed scatter is larger (docs/yield.md, \"Error and rate\")")
+    return f"elastic limit {qp} ({ratio}) at {eps} [{method}: {meaning}]"
