@@ -216,6 +216,13 @@ def bootstrap(method, rec, fit, level, window, n_boot, seed):
 # ------------------------------------------------------------------------------------------
 # the measure
 # ------------------------------------------------------------------------------------------
+def creep_term(creep_rate, time):
+    """The confined creep's dissipation over p V since the first record: w_c (t − t₀) [1]
+    (``creep_rate`` w_c [1/s], ``time`` [s]); what :func:`indicator` takes off the shear's."""
+    t = np.asarray(time, float)
+    return creep_rate * (t - (t[0] if t.size else 0.0))
+
+
 def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, creep_rate, max_strain):
     """The record as a dict of float arrays, checked and cut at ``max_strain`` (see :func:`elastic_limit`)."""
     x = np.asarray(eps_q, float)
@@ -232,8 +239,7 @@ def checked_record(eps_q, q, p, method, dissipation, sliding, volume, time, cree
         if creep_rate:
             if time is None:
                 raise ValueError("creep_rate > 0 needs the records' time [s]")
-            t = np.asarray(time, float)
-            rec["creep"] = creep_rate * (t - (t[0] if t.size else 0.0))     # W / (p V) since the first record
+            rec["creep"] = creep_term(creep_rate, time)
     if method == "sliding":
         if sliding is None:
             raise ValueError("method 'sliding' needs the sliding fraction")
@@ -526,7 +532,7 @@ def product_passed(eps_q, q, p, time, dissipation, volume, sliding_interior=None
     k = product_rows(x, D)
     rec = {"x": x[k], "q": q[k], "p": p[k], "dissipation": D[k], "volume": V[k]}
     if creep_rate:
-        rec["creep"] = creep_rate * (t[k] - t[k][0])
+        rec["creep"] = creep_term(creep_rate, t[k])
     fit = np.nonzero(rec["x"] <= fit_max)[0]
     if fit.size < min_fit or k.size <= fit.size or not np.all(rec["p"] > 0):
         return False
