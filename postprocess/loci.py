@@ -43,11 +43,11 @@ from postprocess.loci_io import write_csv, write_hdf5
 DEFAULT_OUT = os.path.join("results", "loci")
 DEFAULT_SLIDING = 0.1
 FIT_KEYS = ("packing", "model", "N", "inertial_number", "compaction_end", "preparation", "packing_id",
-            "rotations", "boundary")
+            "rotations", "boundary", "consolidation")
 #: what makes a sweep point: the runs averaged over seeds share all of these (a packing tested as it
 #: is never with a prepared one, two user packings never with each other)
 POINT_KEYS = ("packing", "P_Pa", "model", "N", "inertial_number", "compaction_end", "preparation",
-              "packing_id", "rotations", "boundary")
+              "packing_id", "rotations", "boundary", "consolidation")
 #: the preparation of products that do not record one (made before packings could be tested as they are)
 PREPARATION_DEFAULT = "settle+compress"
 #: generated packings: their seeds are averaged, so the seed, not the content, is their identity
@@ -72,7 +72,9 @@ def _sweep_values(prm):
             "packing_id": packing_id(prm),
             "rotations": str(prm.get("rotations", "free")),
             # products made before the periodic cell existed are walled
-            "boundary": str(prm.get("boundary", "walls"))}
+            "boundary": str(prm.get("boundary", "walls")),
+            # products made before the ramped consolidation were confined by a step
+            "consolidation": str(prm.get("consolidation", "step"))}
 
 
 def packing_id(prm):
@@ -355,7 +357,7 @@ def fit_points(points, rows=None):
     return fits, curvature
 
 
-_TREND_KEYS = ("model", "N", "inertial_number", "rotations", "boundary")
+_TREND_KEYS = TBL.TREND_KEYS
 
 
 def trend_rows(curvature):

@@ -102,7 +102,7 @@ def write_csv_table(cols, spec, path):
 def read_csv_table(path, spec):
     """Read a table written by :func:`write_csv_table` (its header must be ``spec``'s columns,
     but for those of :data:`~postprocess.contract.tables.ADDED_SINCE_7` a table of version 7
-    lacks: they read as NaN)."""
+    lacks: they read as the value it gives)."""
     with open(path, newline="") as fh:
         rd = csv.reader(fh)
         head = next(rd)
@@ -112,7 +112,8 @@ def read_csv_table(path, spec):
     cols = {}
     for c in spec:
         if c.name not in head:
-            cols[c.name] = np.full(len(rows), np.nan)
+            fill = TBL.ADDED_SINCE_7[c.name]
+            cols[c.name] = np.array([fill] * len(rows), dtype=float if c.dtype == "f" else object)
             continue
         j = head.index(c.name)
         vals = [r[j] for r in rows]

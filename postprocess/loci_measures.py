@@ -144,7 +144,7 @@ def summarise(rows, min_P_Pa=0.0):
 #: and the isotropic dense one (PREPARATION=iso-dense is the iso hand-over; docs/preparations.md)
 CLAIM_STATES = (("aniso", "aniso-dense"), ("iso", "handover"))
 #: the keys within which the two states are compared
-CLAIM_KEYS = ("model", "N", "inertial_number", "rotations", "boundary")
+CLAIM_KEYS = ("model", "N", "inertial_number", "rotations", "boundary", "consolidation")
 
 
 def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
@@ -196,7 +196,7 @@ def claim_line(r):
 MIN_SEED_LOCI = 3
 #: the keys within which seeds of different packings are pooled for the fabric trend: one
 #: preparation (its ``compaction_end``: a dense and a hand-over state differ in density)
-TREND_KEYS = ("model", "N", "inertial_number", "compaction_end", "rotations", "boundary")
+TREND_KEYS = ("model", "N", "inertial_number", "compaction_end", "rotations", "boundary", "consolidation")
 
 
 def seed_trend(rows, min_P_Pa=0.0, per_packing=False):

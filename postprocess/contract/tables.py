@@ -29,11 +29,13 @@ from dataclasses import dataclass
 #: 2: compaction_end column (a sweep key) added; 3: preparation, packing_id and rotations keys, peak columns
 #: from the shear's control ticks; 5: boundary key (walls | periodic); 6: 95 % intervals (points, fits),
 #: fabric_eps0, curvature and trend tables (postprocess.locus_stats); 7: the fixed-strain yield columns;
-#: 8: phi_bulk_state (the prepared state's density) in the runs, points and curvature tables
+#: 8: phi_bulk_state (the prepared state's density) in the runs, points and curvature tables, and
+#: consolidation (ramp | step) a key of every table
 LOCI_VERSION = 8
-#: columns added since version 7: a table written before lacks them and reads them as NaN
-#: (its runs' upstream products may be gone; the value is unknown, not zero)
-ADDED_SINCE_7 = frozenset({"phi_bulk_state", "phi_bulk_state_err"})
+#: columns added since version 7, with the value a table written before reads: the density NaN
+#: (its runs' upstream products may be gone; unknown, not zero), the confinement a step (the
+#: ramp came with version 8)
+ADDED_SINCE_7 = {"phi_bulk_state": float("nan"), "phi_bulk_state_err": float("nan"), "consolidation": "step"}
 LOCI = "/loci"
 
 
@@ -64,6 +66,8 @@ _SWEEP = (
     Column("rotations", "1", "s", "the spheres' rotations: free | blocked (a verification aid)"),
     Column("boundary", "1", "s", "the cell's boundary: walls (six rigid walls) | periodic (YADE's periodic cell); "
            "products that do not record one are walled"),
+    Column("consolidation", "1", "s", "how the test was confined to P: ramp (the default, a ramp at a controlled "
+           "rate) | step; products that do not record one were confined by a step"),
 )
 
 LOCI_RUNS = _SWEEP + (
@@ -152,6 +156,7 @@ LOCI_FITS = (
     Column("packing_id", "1", "s", "content hash of a user's packing (empty for generated ones)"),
     Column("rotations", "1", "s", "free | blocked"),
     Column("boundary", "1", "s", "walls | periodic"),
+    Column("consolidation", "1", "s", "ramp | step"),
     Column("fit", "1", "s", "origin (q = M p) | intercept (q = M p + c)"),
     Column("n_points", "1", "i", "sweep points fitted"),
     Column("M", "1", "f", "slope dq/dp (paper's q)"),
@@ -191,8 +196,9 @@ LOCI_CURVATURE = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
     Column("verdict", "1", "s", "the test in plain words"),
 )
 
-#: keyed as the fits less the packing's own keys: one row per model, N, I, rotations, boundary
-LOCI_TREND = tuple(c for c in LOCI_FITS if c.name in ("model", "N", "inertial_number", "rotations", "boundary")) + (
+#: keyed as the fits less the packing's own keys: one row per model, N, I, rotations, boundary, consolidation
+TREND_KEYS = ("model", "N", "inertial_number", "rotations", "boundary", "consolidation")
+LOCI_TREND = tuple(c for c in LOCI_FITS if c.name in TREND_KEYS) + (
     Column("n_packings", "1", "i", "packings with a fitted b and a measured ε"),
     Column("packings", "1", "s", "their packing names, ';'-separated (compaction_end in brackets)"),
     Column("dof", "1", "f", "residual degrees of freedom"),
@@ -236,9 +242,10 @@ LOCI_MEASURES = LOCI_FITS[:[c.name for c in LOCI_FITS].index("fit")] + (
 )
 
 #: the curvature against ε over the seeds' own loci, per measure (postprocess.loci_measures.seed_trend)
+_NT = len(TREND_KEYS)
 LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
     Column("compaction_end", "1", "s", "the preparation whose seeds are regressed (handover | dense | ...)"),
-) + LOCI_TREND[3:5] + (
+) + LOCI_TREND[3:_NT] + (
     Column("packings", "1", "s", "the packings whose seeds are regressed, ';'-separated (one: at one density)"),
     Column("measure", "1", "s", "plateau | peak | fixed (LOCI_MEASURES)"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
@@ -246,11 +253,11 @@ LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
     Column("seed_loci", "1", "s", "their packing:seed names, ';'-separated"),
     Column("eps_min", "1", "f", "smallest seed ε"),
     Column("eps_max", "1", "f", "largest seed ε"),
-) + LOCI_TREND[7:]
+) + LOCI_TREND[_NT + 2:]
 
 #: the paper's claim as a test, per measure: the curvature of the anisotropic dense state against
 #: the isotropic dense state's at one model, N, I (postprocess.loci_measures.claim)
-LOCI_CLAIM = LOCI_TREND[:5] + (
+LOCI_CLAIM = LOCI_TREND[:_NT] + (
     Column("measure", "1", "s", "elastic (the default: the paper's elastic limit) | plateau | peak | fixed"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
     Column("state_a", "1", "s", "the anisotropic state, packing/compaction_end (aniso/aniso-dense)"),

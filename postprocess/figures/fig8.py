@@ -43,11 +43,12 @@ CONTACT_LAWS = {"hertz": "Hertz–Mindlin", "linear": "linear spring–dashpot"}
 
 
 #: the keys of a locus beyond (packing, model, N, I, compaction_end), with the value that goes unsaid
-_MORE_KEYS = (("preparation", "settle+compress"), ("packing_id", ""), ("rotations", "free"), ("boundary", "walls"))
+_MORE_KEYS = (("preparation", "settle+compress"), ("packing_id", ""), ("rotations", "free"), ("boundary", "walls"),
+              ("consolidation", "ramp"))
 
 
 def _key(table, i):
-    """``(packing, model, N, I, compaction_end, preparation, packing_id, rotations, boundary)`` of row
+    """``(packing, model, N, I, compaction_end, preparation, packing_id, rotations, boundary, consolidation)`` of row
     ``i`` of a points, fits or curvature table (a key the table lacks takes its default)."""
     ends = table.get("compaction_end")   # absent in tables written before it existed
     return (str(table["packing"][i]), str(table["model"][i]), int(table["N"][i]),

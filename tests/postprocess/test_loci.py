@@ -334,3 +334,20 @@ def test_a_table_of_the_previous_version_reads_its_new_columns_as_unknown(tmp_pa
         csv.writer(fh).writerows([r[:-1] for r in rows])       # fabric_eps0_err dropped
     with pytest.raises(ValueError, match="cut.csv: columns"):
         loci_io.read_csv_table(str(cut), TBL.LOCI_POINTS)
+
+
+def test_a_ramped_and_a_stepped_confinement_are_two_points_not_a_duplicate(tmp_path):
+    """The same state, P and seed confined by a ramp and by a step (docs/consolidation.md's
+    comparison) are two sweep points; a product that records no consolidation was stepped."""
+    root = tmp_path / "runs"
+    ramp = triax_path(root, "aniso", 800e3, seed=1)
+    write_triaxial(ramp, P=800e3, qT_inf=0.15 * 800e3, n=400, extra_parameters={"consolidation": "ramp"})
+    write_triaxial(ramp.replace(".h5", "_step.h5"), P=800e3, qT_inf=0.10 * 800e3, n=400)
+    t = loci.build(loci.find_triaxial(str(root)))
+    assert sorted(t["runs"]["status"]) == ["ok", "ok"]
+    pts = t["points"]
+    assert sorted(pts["consolidation"]) == ["ramp", "step"] and list(pts["n_seeds"]) == [1, 1]
+    by = {c: q for c, q in zip(pts["consolidation"], pts["q_Pa"])}
+    assert by["ramp"] - by["step"] == pytest.approx(0.05 * 800e3, rel=0.1)
+    committed = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "figures", "loci_fits.csv")
+    assert set(loci_io.read_csv_table(committed, TBL.LOCI_FITS)["consolidation"]) == {"step"}
