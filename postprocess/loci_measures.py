@@ -101,6 +101,17 @@ def measure_rows(rows, measure, min_P_Pa=0.0):
     return out
 
 
+def measure_loci(rows, measure, min_P_Pa=0.0):
+    """``(points, fits, curvature)`` rows of one measure's loci (:func:`measure_rows`, then
+    :func:`postprocess.loci.aggregate` and :func:`postprocess.loci.fit_points`), or None if no
+    run has a point for it."""
+    mr = measure_rows(rows, measure, min_P_Pa)
+    points = loci.aggregate(mr)
+    if not points:
+        return None
+    return (points, *loci.fit_points(points, mr))
+
+
 def summarise(rows, min_P_Pa=0.0):
     """LOCI_MEASURES rows: per (packing …) and measure, the locus's curvature and slope.
 
@@ -114,11 +125,10 @@ def summarise(rows, min_P_Pa=0.0):
     """
     out = []
     for measure, (_, _, _, _, desc) in MEASURES.items():
-        mr = measure_rows(rows, measure, min_P_Pa)
-        points = loci.aggregate(mr)
-        if not points:
+        got = measure_loci(rows, measure, min_P_Pa)
+        if got is None:
             continue
-        fits, curvature = loci.fit_points(points, mr)
+        points, fits, curvature = got
         origin = {tuple(f[k] for k in loci.FIT_KEYS): f for f in fits if f["fit"] == "origin"}
         for c in curvature:
             key = tuple(c[k] for k in loci.FIT_KEYS)
@@ -162,11 +172,10 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
     """
     out = []
     for measure in MEASURES:
-        mr = measure_rows(rows, measure, min_P_Pa)
-        points = loci.aggregate(mr)
-        if not points:
+        got = measure_loci(rows, measure, min_P_Pa)
+        if got is None:
             continue
-        _, curvature = loci.fit_points(points, mr)
+        curvature = got[2]
         by_state = {}
         for c in curvature:
             if (c["packing"], c["compaction_end"]) in states and not c["packing_id"]:

@@ -156,8 +156,8 @@ def measure_tables(tables, measure):
     """``(points, fits, curvature)`` column tables of one yield measure, or None if no run has it.
 
     ``plateau``: the loci tables themselves; ``peak``, ``fixed``: the runs table's (p, q) of that
-    measure through :func:`postprocess.loci_measures.measure_rows`, :func:`postprocess.loci.aggregate`
-    and :func:`postprocess.loci.fit_points`, as ``loci_measures.csv`` is made (its b's).
+    measure through :func:`postprocess.loci_measures.measure_loci`, as ``loci_measures.csv`` is
+    made (its b's).
     """
     if measure == "plateau":
         return tables["points"], tables["fits"], tables.get("curvature")
@@ -167,11 +167,10 @@ def measure_tables(tables, measure):
     cols = loci_measures.MEASURES[measure][:2]
     if any(c not in runs or not np.isfinite(np.asarray(runs[c], float)).any() for c in cols):
         return None
-    rows = loci_measures.measure_rows(runs_rows(runs), measure)
-    pts = loci.aggregate(rows)
-    if not pts:
+    got = loci_measures.measure_loci(runs_rows(runs), measure)
+    if got is None:
         return None
-    fits, cur = loci.fit_points(pts, rows)
+    pts, fits, cur = got
     return (loci.table_columns(pts, TBL.LOCI_POINTS), loci.table_columns(fits, TBL.LOCI_FITS),
             loci.table_columns(cur, TBL.LOCI_CURVATURE))
 

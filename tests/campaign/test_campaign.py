@@ -702,7 +702,7 @@ def _measured(path, kind, prm, **summary):
     w = RunWriter(path, kind=kind, parameters=dict(n_particles=2000, model="hertz", packing="aniso", **prm))
     w.write_particles(np.arange(2), np.full(2, 1e-4))
     w.set_box()
-    w.summary(resumed_at_steps=[], **summary)
+    w.summary(**{"resumed_at_steps": [], **summary})
     w.finish()
     return path
 
@@ -714,8 +714,8 @@ def test_campaign_rows_come_from_finished_products_of_todays_protocol(tmp_path):
     from yade_scripts.scene.params import RAMP_STEPS_PER_DECADE
     d = tmp_path / "runs" / "aniso-N2000-s1" / "hertz"
     _measured(str(d / "settled.h5"), "settle", {}, steps=1000, wall_seconds_last_run=10.0)
-    _measured(str(d / "compressed-aniso-dense.h5"), "compress", {"route": "strain", "command": "compress --ratio -0.4,x"}, steps=4000,
-              wall_seconds_last_run=50.0)
+    _measured(str(d / "compressed-aniso-dense.h5"), "compress", {"route": "strain", "command": "compress --ratio -0.4,x"},
+              steps=4000, preparation="aniso-dense", wall_seconds_last_run=50.0)
     tri = dict(consolidation="ramp", boundary="walls", ramp_steps_per_decade=RAMP_STEPS_PER_DECADE, dt_safety=0.5,
                record_strain=1e-3, P=8e5, inertial_number=1e-3, command="make triaxial P=800")
     _measured(str(d / "triax_P800_I1e-3_aniso-dense.h5"), "triaxial", tri, steps_total=20000,
@@ -724,12 +724,8 @@ def test_campaign_rows_come_from_finished_products_of_todays_protocol(tmp_path):
               wall_seconds_last_run=90.0)
     _measured(str(d / "triax_P5000_I1e-3.h5"), "triaxial", dict(tri, ramp_steps_per_decade=2 * RAMP_STEPS_PER_DECADE),
               steps_total=40000, wall_seconds_last_run=400.0)
-    from postprocess.contract.writer import RunWriter
-    w = RunWriter(str(d / "triax_P1600_I1e-3.h5"), kind="triaxial", parameters=dict(n_particles=2000, model="hertz", **tri))
-    w.write_particles(np.arange(2), np.full(2, 1e-4))
-    w.set_box()
-    w.summary(resumed_at_steps=[12000], steps_total=30000, wall_seconds_last_run=100.0)
-    w.finish()
+    _measured(str(d / "triax_P1600_I1e-3.h5"), "triaxial", tri, resumed_at_steps=[12000], steps_total=30000,
+              wall_seconds_last_run=100.0)
     copy = tmp_path / "copy"
     copy.mkdir()
     shutil.copy(d / "triax_P800_I1e-3_aniso-dense.h5", copy / "triax_P800_I1e-3_aniso-dense.h5")

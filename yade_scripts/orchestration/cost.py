@@ -154,9 +154,18 @@ class CostModel:
         return out
 
 
+#: the numerics every shear row is at: the time-step safety and a record per 1e-3 of strain
+DEFAULT_NUMERICS = {"dt_safety": 0.5, "record_strain": 1e-3}
+
+
+def _at_default_numerics(values):
+    """Whether a study record or a product's parameters have :data:`DEFAULT_NUMERICS`."""
+    return all(values.get(k) == v for k, v in DEFAULT_NUMERICS.items())
+
+
 def _default_numerics(rec):
     end = {"hertz": "walls", "linear": "servo"}.get(rec.get("model"))
-    return (rec.get("status") == "ok" and rec.get("dt_safety") == 0.5 and rec.get("record_strain") == 1e-3
+    return (rec.get("status") == "ok" and _at_default_numerics(rec)
             and rec.get("compaction_end") == end and rec.get("wall_s", 0) > 0)
 
 
@@ -238,24 +247,25 @@ def _finished(path):
 def _shear_row(prm, summ):
     """The ``campaign`` shear row of a finished triaxial product at today's default numerics, or None."""
     if (prm.get("kind") != "triaxial" or prm.get("consolidation") != "ramp" or prm.get("boundary", "walls") != "walls"
-            or prm.get("ramp_steps_per_decade") != RAMP_STEPS_PER_DECADE or prm.get("dt_safety") != 0.5
-            or prm.get("record_strain") != 1e-3 or not summ.get("steps_total")):
+            or prm.get("ramp_steps_per_decade") != RAMP_STEPS_PER_DECADE or not _at_default_numerics(prm)
+            or not summ.get("steps_total")):
         return None
     n = int(prm["n_particles"])
-    return {"stage": "shear", "N": n, "P_Pa": f"{float(prm['P']):g}", "inertial_number": f"{float(prm['inertial_number']):g}",
-            "model": prm["model"], "protocol": "campaign", "particle_steps": n * int(summ["steps_total"]), "wall_s": f"{float(summ['wall_seconds_last_run']):.2f}",
+    return {"stage": "shear", "N": n, "P_Pa": f"{float(prm['P']):g}",
+            "inertial_number": f"{float(prm['inertial_number']):g}", "model": prm["model"], "protocol": "campaign",
+            "particle_steps": n * int(summ["steps_total"]), "wall_s": f"{float(summ['wall_seconds_last_run']):.2f}",
             "command": prm.get("command", "")}
 
 
 def _prepare_row(path, prm, summ):
     """The ``campaign`` prepare row of a finished compressed product and its settled sibling, or None."""
     settled = _finished(os.path.join(os.path.dirname(path), "settled.h5"))
-    if prm.get("kind") != "compress" or "route" not in prm or settled is None or not summ.get("steps"):
+    if (prm.get("kind") != "compress" or "route" not in prm or settled is None or not summ.get("steps")
+            or not summ.get("preparation")):
         return None
     n = int(prm["n_particles"])
-    name = os.path.basename(path)[len("compressed"):-len(".h5")].lstrip("-") or "handover"
     return {"stage": "prepare", "N": n, "P_Pa": "", "inertial_number": "", "model": prm["model"],
-            "protocol": "campaign", "preparation": f"{prm.get('packing')}/{name}",
+            "protocol": "campaign", "preparation": preparation_key(prm.get("packing"), summ["preparation"]),
             "particle_steps": n * (int(summ["steps"]) + int(settled[1].get("steps", 0))),
             "wall_s": f"{float(summ['wall_seconds_last_run']) + float(settled[1]['wall_seconds_last_run']):.1f}",
             "command": prm.get("command", "")}

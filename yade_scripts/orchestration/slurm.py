@@ -128,7 +128,8 @@ def estimate(camp, state_lines, lines, settings, model=None):
     caveats = set()
     for ln, s in prep.items():
         r = camp.lines[ln].run
-        key, used = _prep_key(r), model.prep_rows(r.N, r.model, _prep_key(r))
+        key = _prep_key(r)
+        used = model.prep_rows(r.N, r.model, key)
         names = sorted({u[2] for u in used})
         what = f"{names[0]} {used[0][1]}" if len(names) == 1 else f"{used[0][1]} states of its route ({', '.join(names)})"
         out.append(f"  state of line {ln:>3}: {key} N={r.N} seed={r.seed} {r.model}: predicted {s / 60:.1f} min "
