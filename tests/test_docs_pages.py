@@ -139,8 +139,11 @@ README_MAX_CHARACTERS = 8000
 
 
 def test_the_readme_is_at_most_8000_characters():
-    n = len(read("README.md"))
+    """Counted as its UTF-8 bytes too, as a file listing shows it (σ, ε, → are two or three)."""
+    text = read("README.md")
+    n, b = len(text), len(text.encode("utf-8"))
     assert n <= README_MAX_CHARACTERS, f"README.md has {n} characters (at most {README_MAX_CHARACTERS})"
+    assert b <= README_MAX_CHARACTERS, f"README.md is {b} bytes in UTF-8 (at most {README_MAX_CHARACTERS})"
 
 
 @pytest.mark.parametrize("page", PAGES)
