@@ -82,9 +82,10 @@ $(call choice,PERIODIC,refuse walls)
 $(call choice,BOUNDARY,walls periodic)
 VTK     ?=
 TABLE   ?= yade_scripts/tables/fig8.table
-##   PAPER_TABLE  the campaign `make paper` runs: campaign.table (aniso, iso; 5 seeds; 7 pressures;
-##            2.1 core-hours here) or fig8.table (one seed, 0.4 core-hours)   (default campaign.table)
-PAPER_TABLE ?= yade_scripts/tables/campaign.table
+##   PAPER_TABLE  the campaign `make paper` runs: paper.table (the paper's conditions: four corner
+##            states, linear law, fabric series, N = 8000; 30 core-hours, docs/campaigns.md) or
+##            campaign.table (the step-confined strength campaign)        (default paper.table)
+PAPER_TABLE ?= yade_scripts/tables/paper.table
 
 # Every product path comes from yade_scripts/core/layout.py (canonical parameter values, a user's
 # packing keyed by its content); RUNS is the output root.

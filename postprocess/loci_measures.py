@@ -39,6 +39,10 @@ which can raise its yield ratio and fake a curvature.
 The fabric trend (:func:`seed_trend`): the exponent of every seed's own locus regressed on
 that seed's ε, over the seeds of all packings of one model, N, I and boundary.
 
+The fabric series (:func:`fabric_series_trend`): the same regression over the seeds of every
+preparation of the series at φ_bulk 0.636 (``series-r*`` and ``aniso-dense``), pooled as one
+row whose ``compaction_end`` is ``fabric-series``: the fabric effect at fixed density.
+
 The paper's claim (:func:`claim`): under each measure, the exponent of the anisotropic dense
 state's locus against the isotropic dense state's, at one model, N and I
 (:func:`postprocess.locus_stats.curvature_difference`): Δb with its interval and p-value.
@@ -153,6 +157,49 @@ def summarise(rows, min_P_Pa=0.0):
 #: the two states of the paper's claim, as (packing, compaction_end): the anisotropic dense corner
 #: and the isotropic dense one (PREPARATION=iso-dense is the iso hand-over; docs/preparations.md)
 CLAIM_STATES = (("aniso", "aniso-dense"), ("iso", "handover"))
+#: the corner states' ``PREPARATION=`` names by (packing, compaction_end): the hand-over is the
+#: anisotropic loose corner on the Powell packing and the isotropic dense one on the Jodrey–Tory
+CORNER_NAMES = {("aniso", "handover"): "aniso-loose", ("aniso", "aniso-dense"): "aniso-dense",
+                ("iso", "iso-loose"): "iso-loose", ("iso", "handover"): "iso-dense"}
+#: the name of the fabric series pooled as one preparation in the trend table
+FABRIC_SERIES = "fabric-series"
+
+
+def state_name(packing, compaction_end):
+    """The ``PREPARATION=`` name of a loci row's state: a corner's (``aniso-loose``, ...), else its
+    ``compaction_end`` (``series-r0``, ``dense``), prefixed by the packing where that is not said."""
+    name = CORNER_NAMES.get((str(packing), str(compaction_end)))
+    if name is not None:
+        return name
+    end = str(compaction_end)
+    return end if end.startswith(str(packing)) or end.startswith("series-") else f"{packing}/{end}"
+
+
+def in_fabric_series(packing, compaction_end):
+    """Whether a state belongs to the fabric series at φ_bulk 0.636: the ``series-r*`` preparations
+    and the anisotropic dense corner, which is the series at r = −0.4 (docs/preparations.md)."""
+    end = str(compaction_end)
+    return str(packing) == "aniso" and (end == "aniso-dense" or end.startswith("series-"))
+
+
+def fabric_series_trend(rows, min_P_Pa=0.0):
+    """LOCI_MEASURES_TREND rows of the fabric series pooled: b of every seed's own locus regressed
+    on its ε over all the series' preparations (``compaction_end`` = :data:`FABRIC_SERIES`).
+
+    Each seed locus is fitted at the pressures every pooled preparation has (the series runs
+    100, 400, 1600 and 5000 kPa, the corner all seven): a power law fitted over other pressures
+    would set a locus whose b changes with p against the others at a different mean p.
+    """
+    src = [r for r in rows if in_fabric_series(r["packing"], r["compaction_end"])]
+    pressures = {}
+    for r in src:
+        pressures.setdefault(r["compaction_end"], set()).add(float(r["P_Pa"]))
+    if len(pressures) < 2:
+        return []
+    common = set.intersection(*pressures.values())
+    return seed_trend([r for r in src if float(r["P_Pa"]) in common], min_P_Pa, pooled=FABRIC_SERIES)
+
+
 #: the keys within which the two states are compared
 CLAIM_KEYS = ("model", "N", "inertial_number", "rotations", "boundary", "consolidation")
 
@@ -208,7 +255,7 @@ MIN_SEED_LOCI = 3
 TREND_KEYS = ("model", "N", "inertial_number", "compaction_end", "rotations", "boundary", "consolidation")
 
 
-def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
+def seed_trend(rows, min_P_Pa=0.0, per_packing=False, pooled=None):
     """LOCI_MEASURES_TREND rows: per measure, the exponent b of every seed's own locus
     regressed on that seed's ε (:func:`postprocess.locus_stats.curvature_trend`).
 
@@ -218,7 +265,9 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
     nearly one density; a seed's own b cancels the factor its packing shares across pressures. ε of a
     seed is the mean ``fabric_eps0`` (the start of its triaxial tests) over its runs. Pooled
     packings can differ in density too (the isotropic one is denser in the bulk): with
-    ``per_packing`` the seeds of each packing are regressed apart, at one density.
+    ``per_packing`` the seeds of each packing are regressed apart, at one density. With ``pooled``
+    (a name) the preparations of ``rows`` form one group named so (its ``compaction_end``), each
+    seed locus still its own preparation's.
     """
     out = []
     if per_packing:
@@ -231,7 +280,7 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
         mr = [r for r in measure_rows(rows, measure, min_P_Pa) if r["status"] == "ok"]
         groups = {}
         for r in mr:
-            key = tuple(r[k] for k in TREND_KEYS)
+            key = tuple(pooled if (pooled and k == "compaction_end") else r[k] for k in TREND_KEYS)
             seed = tuple(r[k] for k in loci.FIT_KEYS) + (r["seed"],)
             groups.setdefault(key, {}).setdefault(seed, []).append(r)
         for key, seeds in sorted(groups.items(), key=lambda kv: str(kv[0])):
@@ -245,7 +294,7 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False):
                     eps.append(float(e.mean()))
                     b.append(f["b"])
                     b_err.append(f["b_err"])
-                    names.append(f"{seed[0]}:{seed[-1]}")
+                    names.append(f"{state_name(seed[0], seed[4]) if pooled else seed[0]}:{seed[-1]}")
             # two seeds fix a line exactly (no residual): a trend over seeds needs three or more
             t = (LS.curvature_trend(eps, b, b_err) if len(b) >= MIN_SEED_LOCI else
                  {"verdict": f"not fitted: {len(b)} seed loci (a trend over seeds needs {MIN_SEED_LOCI} or more)"})
@@ -321,6 +370,7 @@ def main(argv=None):
         return 1
     path = write_csv(rows, a.out or a.loci + "_measures.csv")
     trend = [r for v in a.min_P_kPa for per in (False, True) for r in seed_trend(runs, v * 1e3, per)]
+    trend += [r for v in a.min_P_kPa for r in fabric_series_trend(runs, v * 1e3)]
     tpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_trend.csv")
     loci_io.write_csv_table(loci.table_columns(trend, TBL.LOCI_MEASURES_TREND), TBL.LOCI_MEASURES_TREND, tpath)
     print("curvature under every yield measure (q = q_ref (p/p_ref)^b, the paper's q = (σ_xx − σ_zz)/2; "

@@ -195,3 +195,45 @@ def test_the_claim_sets_the_anisotropic_dense_locus_against_the_isotropic_dense_
     assert [r["model"] for r in LM.claim(rows + lone)] == ["hertz"] * len(got)
     cols = loci.table_columns(LM.claim(rows), TBL.LOCI_CLAIM)
     assert list(cols) == [c.name for c in TBL.LOCI_CLAIM] and len(cols["measure"]) == len(got)
+
+
+def _series_state(end, eps, pressures_kPa, rng, slope=3.0, b0=0.9):
+    """Seeds 1-3 of one state of the fabric series at ``pressures_kPa``, elastic b = b0 + slope ε_seed."""
+    rows = []
+    for s in (1, 2, 3):
+        e = eps + 0.002 * rng.standard_normal()
+        for r in _state("aniso", end, b0 + slope * e, e, 0.636, rng, seeds=1):
+            if r["P_Pa"] / 1e3 in pressures_kPa:
+                rows.append(dict(r, seed=s))
+    return rows
+
+
+def test_the_fabric_series_pools_its_preparations_and_finds_a_planted_slope():
+    """Four preparations at one density, ε −0.03…+0.03, 3 seeds each, b = 0.9 + 3 ε: the pooled
+    trend has 12 seed loci (seed 1 of one preparation is not seed 1 of another), finds db/dε = 3
+    inside its interval and away from 0, and leaves the states outside the series out."""
+    rng = np.random.default_rng(11)
+    four = (100, 400, 1600, 5000)
+    rows = (_series_state("aniso-dense", 0.028, PRESSURES / 1e3, rng)
+            + _series_state("series-r0", 0.017, four, rng) + _series_state("series-r3", -0.001, four, rng)
+            + _series_state("series-r-1", -0.028, four, rng)
+            + _state("aniso", "handover", 0.5, 0.03, 0.615, rng) + _state("iso", "handover", 1.0, 0.0, 0.639, rng))
+    got = {t["measure"]: t for t in LM.fabric_series_trend(rows)}
+    e = got["elastic"]
+    assert e["compaction_end"] == LM.FABRIC_SERIES and e["packings"] == "aniso"
+    assert e["n_seed_loci"] == 12 and "series-r0:1" in e["seed_loci"] and "aniso-dense:1" in e["seed_loci"]
+    assert e["slope_lo"] <= 3.0 <= e["slope_hi"] and e["slope_lo"] > 0, e["verdict"]
+    assert e["P_min_Pa"] == 1e5 and e["eps_min"] < -0.02 and e["eps_max"] > 0.02
+    # one preparation is no series
+    assert LM.fabric_series_trend([r for r in rows if r["compaction_end"] == "series-r0"]) == []
+
+
+def test_state_names_are_the_preparations_names():
+    """The corner and series names of the loci tables are the PREPARATION= names that made them."""
+    from yade_scripts.core import preparations as PR
+    for name in PR.CORNERS + PR.SERIES:
+        p = PR.PREPARATIONS[name]
+        got = LM.state_name(p.packing, p.product)
+        assert got == (name if p.product != "aniso-dense" else "aniso-dense"), name
+        assert LM.in_fabric_series(p.packing, p.product) == (name in PR.SERIES or name == "aniso-dense"), name
+    assert LM.state_name("iso", "dense") == "iso/dense"
