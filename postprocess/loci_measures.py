@@ -190,6 +190,13 @@ def fabric_series_trend(rows, min_P_Pa=0.0):
     100, 400, 1600 and 5000 kPa, the corner all seven): a power law fitted over other pressures
     would set a locus whose b changes with p against the others at a different mean p.
     """
+    series = fabric_series_rows(rows)
+    return seed_trend(series, min_P_Pa, pooled=FABRIC_SERIES) if series else []
+
+
+def fabric_series_rows(rows):
+    """The LOCI_RUNS ``rows`` of the fabric series' states at the pressures all of them have;
+    [] if the rows hold fewer than two of its preparations."""
     src = [r for r in rows if in_fabric_series(r["packing"], r["compaction_end"])]
     pressures = {}
     for r in src:
@@ -197,7 +204,7 @@ def fabric_series_trend(rows, min_P_Pa=0.0):
     if len(pressures) < 2:
         return []
     common = set.intersection(*pressures.values())
-    return seed_trend([r for r in src if float(r["P_Pa"]) in common], min_P_Pa, pooled=FABRIC_SERIES)
+    return [r for r in src if float(r["P_Pa"]) in common]
 
 
 #: the keys within which the two states are compared
@@ -276,37 +283,53 @@ def seed_trend(rows, min_P_Pa=0.0, per_packing=False, pooled=None):
                 t["packings"] = pk
                 out.append(t)
         return out
-    for measure, (_, _, _, _, desc) in MEASURES.items():
-        mr = [r for r in measure_rows(rows, measure, min_P_Pa) if r["status"] == "ok"]
-        groups = {}
-        for r in mr:
-            key = tuple(pooled if (pooled and k == "compaction_end") else r[k] for k in TREND_KEYS)
-            seed = tuple(r[k] for k in loci.FIT_KEYS) + (r["seed"],)
-            groups.setdefault(key, {}).setdefault(seed, []).append(r)
-        for key, seeds in sorted(groups.items(), key=lambda kv: str(kv[0])):
-            eps, b, b_err, names = [], [], [], []
-            for seed, g in sorted(seeds.items(), key=lambda kv: str(kv[0])):
-                col = {c: np.array([r[c] for r in g], float) for c in ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa",
-                                                                          "fabric_eps0")}
-                f = LS.fit_power(col["p_Pa"], col["q_Pa"], col["p_err_Pa"], col["q_err_Pa"])
-                e = col["fabric_eps0"][np.isfinite(col["fabric_eps0"])]
-                if np.isfinite(f["b"]) and e.size:
-                    eps.append(float(e.mean()))
-                    b.append(f["b"])
-                    b_err.append(f["b_err"])
-                    names.append(f"{state_name(seed[0], seed[4]) if pooled else seed[0]}:{seed[-1]}")
+    for measure in MEASURES:
+        for key, g in seed_exponents(rows, measure, min_P_Pa, pooled).items():
+            names, eps, b, b_err = (list(v) for v in zip(*g["seeds"])) if g["seeds"] else ([], [], [], [])
             # two seeds fix a line exactly (no residual): a trend over seeds needs three or more
             t = (LS.curvature_trend(eps, b, b_err) if len(b) >= MIN_SEED_LOCI else
                  {"verdict": f"not fitted: {len(b)} seed loci (a trend over seeds needs {MIN_SEED_LOCI} or more)"})
             row = {c.name: np.nan for c in TBL.LOCI_MEASURES_TREND}
             row.update(dict(zip(TREND_KEYS, key)))
             row.update({c.name: t[c.name] for c in TBL.LOCI_MEASURES_TREND if c.name in t})
-            row.update(packings=";".join(sorted({seed[0] for seed in seeds})), measure=measure,
-                       P_min_Pa=min(float(r["P_Pa"]) for g in seeds.values() for r in g), n_seed_loci=len(b),
+            row.update(packings=";".join(g["packings"]), measure=measure, P_min_Pa=g["P_min_Pa"], n_seed_loci=len(b),
                        seed_loci=";".join(names), eps_min=min(eps) if eps else np.nan,
                        eps_max=max(eps) if eps else np.nan,
                        verdict=t["verdict"].replace("packings)", "seed loci)"))
             out.append(row)
+    return out
+
+
+def seed_exponents(rows, measure, min_P_Pa=0.0, pooled=None):
+    """The exponent b of every seed's own locus under ``measure``, grouped as :func:`seed_trend` groups them.
+
+    Returns
+    -------
+    dict
+        ``{TREND_KEYS values: {"seeds": [(name, ε, b, b_err)], "packings": sorted names,
+        "P_min_Pa": lowest P}}``; ``name`` is ``packing:seed`` (``state:seed`` when ``pooled``),
+        ε the mean ``fabric_eps0`` of the seed's runs; a seed without a fitted b or a measured ε
+        is not in ``seeds``.
+    """
+    groups = {}
+    for r in measure_rows(rows, measure, min_P_Pa):
+        if r["status"] != "ok":
+            continue
+        key = tuple(pooled if (pooled and k == "compaction_end") else r[k] for k in TREND_KEYS)
+        seed = tuple(r[k] for k in loci.FIT_KEYS) + (r["seed"],)
+        groups.setdefault(key, {}).setdefault(seed, []).append(r)
+    out = {}
+    for key, seeds in sorted(groups.items(), key=lambda kv: str(kv[0])):
+        fitted = []
+        for seed, g in sorted(seeds.items(), key=lambda kv: str(kv[0])):
+            col = {c: np.array([r[c] for r in g], float) for c in ("p_Pa", "q_Pa", "p_err_Pa", "q_err_Pa", "fabric_eps0")}
+            f = LS.fit_power(col["p_Pa"], col["q_Pa"], col["p_err_Pa"], col["q_err_Pa"])
+            e = col["fabric_eps0"][np.isfinite(col["fabric_eps0"])]
+            if np.isfinite(f["b"]) and e.size:
+                name = state_name(seed[0], seed[4]) if pooled else seed[0]
+                fitted.append((f"{name}:{seed[-1]}", float(e.mean()), f["b"], f["b_err"]))
+        out[key] = {"seeds": fitted, "packings": sorted({seed[0] for seed in seeds}),
+                    "P_min_Pa": min(float(r["P_Pa"]) for g in seeds.values() for r in g)}
     return out
 
 

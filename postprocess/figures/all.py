@@ -1,13 +1,14 @@
-"""Make every figure (``make figures``), or the tables Figs. 5–8 and the DEM-vs-EMT figure
-are drawn from (``make loci``); skip, with a message, a figure whose inputs are missing.
+"""Make every figure (``make figures``), or the tables Figs. 5–8, the corner states' and the
+fabric series' figures and the DEM-vs-EMT figure are drawn from (``make loci``); skip, with a
+message, a figure whose inputs are missing.
 
     python -m postprocess.figures.all [--outdir figures]                  # from the runs
     python -m postprocess.figures.all --tables docs/figures --outdir docs/figures   # from the tables
     python -m postprocess.figures.all --write-tables docs/figures [--runs runs] [--loci results/loci.h5]
 
 The tables (one folder, committed with the figures): ``partition.csv`` (Figs. 5–7, the curves
-of every run drawn), ``loci_{runs,points,fits,curvature,trend}.csv`` (Fig. 8, the loci tables of
-``make loci``) and ``dem_vs_emt.csv`` (:mod:`postprocess.dem_vs_emt`). Each is written whole
+of every run drawn), ``loci_{runs,points,fits,curvature,trend}.csv`` (Fig. 8, fig_corners and
+fig_fabric, the loci tables of ``make loci``) and ``dem_vs_emt.csv`` (:mod:`postprocess.dem_vs_emt`). Each is written whole
 (a temporary file renamed), so a failed ``make loci`` leaves the previous table as it was.
 """
 from __future__ import annotations
@@ -26,10 +27,10 @@ from postprocess.runs import find_triaxial, load_triaxial
 
 #: the figure modules of this package, in paper order (Figs. 1–3, fig1–fig3, come from
 #: `make emt-figures`; Table I from `make table1`)
-FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_dem_vs_emt")
 #: the figures drawn from the tables (``--tables``) that ``--write-tables`` writes; Fig. 4 has a
 #: table of its own (``fig4 --export``), drawn with ``--tables`` when named (``--only fig4``)
-TABLE_FIGURES = ("fig5", "fig6", "fig7", "fig8", "fig_dem_vs_emt")
+TABLE_FIGURES = ("fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_dem_vs_emt")
 #: arguments that make a figure read the runs where its default is another input
 RUNS_ARGS = {"fig4": ["--runs"]}
 

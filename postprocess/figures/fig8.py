@@ -38,6 +38,8 @@ from postprocess.yieldpoint.plateau import FIXED_STRAIN
 
 #: markers of the paper: anisotropic squares, isotropic diamonds
 MARKERS = {"aniso": "s", "iso": "D"}
+#: a legend entry of a fit line with its marker on it
+HM = {tuple: HandlerTuple(ndivide=1)}
 #: contact laws as a reader knows them
 CONTACT_LAWS = {"hertz": "Hertz–Mindlin", "linear": "linear spring–dashpot"}
 
@@ -181,11 +183,13 @@ def _suffix(key, multi):
                                      + "".join(f"/{v}" for v in key_extras(key)))
 
 
-def _interval(f, name="b"):
+def interval_text(f, name="b"):
+    """``value [lo, hi]`` of column ``name`` of a fits or curvature row, three decimals."""
     return f"{f[name]:.3f} [{f[name + '_lo']:.3f}, {f[name + '_hi']:.3f}]"
 
 
-def _power(f):
+def power_law(f):
+    """q(p) [Pa] of a curvature row's fit q = q_ref (p/p_ref)^b."""
     return lambda x: f["q_ref_Pa"] * (x / f["p_ref_Pa"]) ** f["b"]
 
 
@@ -238,12 +242,12 @@ def make_figure(tables, measures=HEADLINE):
             f = fit_row(mcur, key)
             handle = cont.lines[0]
             if f is not None and np.isfinite(f["b"]):
-                (ln,) = ax.plot(style.kpa(pp), style.kpa(_power(f)(pp)), ls=ls, lw=0.8, color=st["color"],
+                (ln,) = ax.plot(style.kpa(pp), style.kpa(power_law(f)(pp)), ls=ls, lw=0.8, color=st["color"],
                                 alpha=0.55 if again else 1.0, gid=f"fit_{m}:{suffix}", zorder=2)
-                axq.plot(style.kpa(pp), _power(f)(pp) / pp, ls=ls, lw=0.8, color=st["color"],
+                axq.plot(style.kpa(pp), power_law(f)(pp) / pp, ls=ls, lw=0.8, color=st["color"],
                          alpha=0.55 if again else 1.0, gid=f"qp_fit_{m}:{suffix}", zorder=2)
                 handle = (ln, cont.lines[0])
-                label += f": b = {_interval(f)}"
+                label += f": b = {interval_text(f)}"
                 if m == "plateau":
                     label += f" ({ILL})"
             top_h.append(handle)
@@ -253,9 +257,8 @@ def make_figure(tables, measures=HEADLINE):
     ax.set_ylabel(style.Q_LABEL)
     ax.set_title(caption_line(pts, [i for idx in gr.values() for i in idx]), fontsize=6)
     axq.set_ylabel(style.Q_OVER_P_LABEL + ", the points of (a)")
-    hm = {tuple: HandlerTuple(ndivide=1)}    # a fit line with its marker on it
     # in the band kept for it between (a) and (b): the loci fill (a)'s diagonal
-    style.place_legend(ax, top_h, top_l, fontsize=6, handlelength=2.4, handler_map=hm, inside=())
+    style.place_legend(ax, top_h, top_l, fontsize=6, handlelength=2.4, handler_map=HM, inside=())
     axes[-1].set_xlabel(style.P_LABEL)
     if axp is not None:
         _plateau_panel(axp, tables, gr, multi, pp, pts)
@@ -291,16 +294,16 @@ def _plateau_panel(axp, tables, gr, multi, pp, pts):
             (ln,) = axp.plot(style.kpa(pp), np.full(pp.shape, o["M"]), "-", lw=0.8, color=st["color"],
                              alpha=0.55 if again else 1.0, gid=f"qp_fit_origin:{suffix}")
             handles.append((ln, cq.lines[0]))
-            labels.append(rf"{name}: $q = M\,p$, M = {_interval(o, 'M')}")
+            labels.append(rf"{name}: $q = M\,p$, M = {interval_text(o, 'M')}")
         if f is not None and np.isfinite(f["b"]):
-            (ln,) = axp.plot(style.kpa(pp), _power(f)(pp) / pp, ":", lw=0.9, color=st["color"],
+            (ln,) = axp.plot(style.kpa(pp), power_law(f)(pp) / pp, ":", lw=0.9, color=st["color"],
                              alpha=0.55 if again else 1.0, gid=f"qp_fit_power:{suffix}")
             handles.append(ln)
-            labels.append(rf"{name}: $q \propto p^b$, b = {_interval(f)}")
+            labels.append(rf"{name}: $q \propto p^b$, b = {interval_text(f)}")
     axp.set_ylabel(style.Q_OVER_P_LABEL + " at the\n" + r"$q_T$-plateau onset")
     axp.set_title(r"the paper's measure, the $q_T$-plateau onset: " + ILL, fontsize=6, pad=2)
     style.place_legend(axp, handles, labels, fontsize=6, handlelength=2.4, inside=(),
-                       handler_map={tuple: HandlerTuple(ndivide=1)})
+                       handler_map=HM)
 
 
 def caption(tables, pts, measures, plateau_below):

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from postprocess import dem_vs_emt, loci  # noqa: E402
 
 from postprocess import loci_io
+from tests.postprocess.test_paper_figures import NEEDS_THE_PAPER_CAMPAIGN  # noqa: E402
 from postprocess.figures import all as all_figures  # noqa: E402
 from postprocess.figures import fig8, fig_dem_vs_emt, fig_partition, style  # noqa: E402
 from postprocess.figures.cli import lines_by_gid  # noqa: E402
@@ -82,7 +83,8 @@ def test_fig8_and_dem_vs_emt_from_the_tables_equal_those_from_the_runs(lab):
 
 
 def test_figures_from_tables_need_no_run(lab, tmp_path, monkeypatch):
-    """In a folder with no runs and no loci file: every table figure is drawn, one column wide,
+    """In a folder with no runs and no loci file: every table figure is drawn (those of the
+    paper's conditions skip this lab's tables, which have no elastic limit), one column wide,
     with TrueType fonts embedded whole (no Type 3) and the q definition on its q axes."""
     monkeypatch.chdir(tmp_path)
     made = []
@@ -90,13 +92,14 @@ def test_figures_from_tables_need_no_run(lab, tmp_path, monkeypatch):
     monkeypatch.setattr(style, "save", lambda fig, prefix, **kw: made.append(fig) or save(fig, prefix, **kw))
     out = tmp_path / "out"
     assert all_figures.main(["--tables", str(lab["folder"]), "--outdir", str(out)]) == 0
-    assert sorted(os.listdir(out)) == sorted(f"{n}.{e}" for n in all_figures.TABLE_FIGURES for e in ("pdf", "png"))
+    drawn = [n for n in all_figures.TABLE_FIGURES if n not in NEEDS_THE_PAPER_CAMPAIGN]
+    assert sorted(os.listdir(out)) == sorted(f"{n}.{e}" for n in drawn for e in ("pdf", "png"))
     assert not os.path.exists(tmp_path / "runs") and not os.path.exists(tmp_path / "results")
-    assert len(made) == len(all_figures.TABLE_FIGURES)
+    assert len(made) == len(drawn)
     for fig in made:
         assert fig.get_figwidth() == pytest.approx(style.COLUMN_WIDTH)
         assert any(style.Q_DEF in a.get_ylabel() for a in fig.axes)
-    for name in all_figures.TABLE_FIGURES:
+    for name in drawn:
         pdf = (out / f"{name}.pdf").read_bytes()
         assert b"/FontFile2" in pdf and b"/Type3" not in pdf, name
 

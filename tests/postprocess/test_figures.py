@@ -40,6 +40,8 @@ from postprocess.figures import style  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TABLES = os.path.join(REPO, "docs", "figures")
+#: the paper campaign's committed tables (docs/loci.md, "At the paper's conditions")
+PAPER_TABLES = os.path.join(REPO, "docs", "figures", "paper-s1")
 
 #: smallest font a column-width figure may carry [pt]
 MIN_FONT_PT = 5.5
@@ -86,6 +88,31 @@ def _fig4():
 def _fig8():
     from postprocess.figures import fig8
     return fig8.make_figure(fig8.load_tables(TABLES))
+
+
+def _corners():
+    from postprocess.figures import fig8, fig_corners
+    return fig_corners.make_figure(fig8.load_tables(PAPER_TABLES))
+
+
+def series_tables(slope=3.0, seed=11):
+    """Loci tables of a synthetic fabric series: four states at one density, ε −0.03…+0.03,
+    3 seeds each, elastic-limit b = 0.9 + ``slope`` ε (tests/postprocess/test_loci_measures.py)."""
+    from postprocess import loci
+    from postprocess.contract import tables as TBL
+    from tests.postprocess.test_loci_measures import PRESSURES, _series_state
+    rng = np.random.default_rng(seed)
+    four = (100, 400, 1600, 5000)
+    rows = (_series_state("aniso-dense", 0.028, PRESSURES / 1e3, rng, slope=slope)
+            + _series_state("series-r0", 0.017, four, rng, slope=slope)
+            + _series_state("series-r3", -0.001, four, rng, slope=slope)
+            + _series_state("series-r-1", -0.028, four, rng, slope=slope))
+    return {"runs": loci.table_columns(rows, TBL.LOCI_RUNS)}
+
+
+def _fabric():
+    from postprocess.figures import fig_fabric
+    return fig_fabric.make_figure(series_tables())
 
 
 def _dem_vs_emt():
@@ -151,6 +178,8 @@ BUILDERS = {
     "fig6": lambda tmp: _partition("aniso", 800.0),
     "fig7": lambda tmp: _partition("aniso", 5000.0),
     "fig8": lambda tmp: _fig8(),
+    "fig_corners": lambda tmp: _corners(),
+    "fig_fabric": lambda tmp: _fabric(),
     "fig_dem_vs_emt": lambda tmp: _dem_vs_emt(),
     "fig_sliding": lambda tmp: _sliding(),
     "fig_study": lambda tmp: _study(),
@@ -356,6 +385,10 @@ LABELS = {
     "fig3": [(0, "y", ["q = (σ_xx - σ_zz)/2", "kPa"]), (0, "x", ["p = -tr σ/3", "kPa"])],
     "fig4": [(0, "y", ["ε", "A_zz"]), (0, "x", ["φ"]), (1, "y", ["coordination k"])],
     "fig8": [(0, "y", ["q = (σ_xx - σ_zz)/2", "kPa"]), (-1, "x", ["p = -tr σ/3", "kPa"]), (1, "y", ["q/p"])],
+    "fig_corners": [(0, "y", ["q = (σ_xx - σ_zz)/2", "kPa"]), (0, "x", ["p = -tr σ/3", "kPa"]),
+                    (1, "y", ["q/p", "elastic limit"]), (2, "y", ["q/p", "peak"]), (-1, "x", ["p = -tr σ/3", "kPa"])],
+    "fig_fabric": [(0, "y", ["b", "q ∝ p^b", "elastic limit"]), (1, "y", ["q/p", "elastic limit"]),
+                   (1, "x", ["ε", "A_zz"])],
     "fig_dem_vs_emt": [(0, "y", ["q = (σ_xx - σ_zz)/2", "kPa"]), (0, "x", ["p = -tr σ/3", "kPa"]),
                        (1, "y", ["q/p", "q = (σ_xx - σ_zz)/2"]), (1, "x", ["ε", "A_zz"])],
     "fig_sliding": [(0, "y", ["sliding fraction"]), (0, "x", ["kPa"]), (1, "y", ["m = |f_t|/(μ f_n)"]),
@@ -368,7 +401,7 @@ for _n in ("fig5", "fig6", "fig7"):
     LABELS[_n] = [(0, "y", ["q/p", "q_N/p", "q_T/p", "q = (σ_xx - σ_zz)/2"]), (0, "x", ["ε_q = ", "ε_zz"])]
 
 #: gid prefixes of curves that are theory drawn over a chosen range, not data (axis fill)
-NOT_DATA = {"fig_dem_vs_emt": ("omega", "emt"), "fig3": (), "fig1": ()}
+NOT_DATA = {"fig_dem_vs_emt": ("omega", "emt"), "fig3": (), "fig1": (), "fig_fabric": ("emt_b", "trend")}
 
 
 @pytest.mark.parametrize("name", NAMES)

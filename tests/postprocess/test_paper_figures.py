@@ -148,10 +148,18 @@ def test_fig_dem_vs_emt(lab):
     plt.close("all")
 
 
+#: the figures of the paper's conditions: the corner states' and the fabric series' elastic limit
+NEEDS_THE_PAPER_CAMPAIGN = ("fig_corners", "fig_fabric")
+
+
 def test_mains_write_or_skip(lab, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(lab["root"])  # runs/ and results/loci.h5 where the defaults look
     assert all_figures.main(["--outdir", str(tmp_path / "figs")]) == 0
+    err = capsys.readouterr().err
     for name in all_figures.FIGURES:
+        if name in NEEDS_THE_PAPER_CAMPAIGN:      # this lab's runs have no elastic limit: skipped, said so
+            assert f"{name}: skipped: " in err and not (tmp_path / "figs" / f"{name}.pdf").exists(), name
+            continue
         assert (tmp_path / "figs" / f"{name}.pdf").exists(), name
         assert (tmp_path / "figs" / f"{name}.png").exists(), name
     empty = tmp_path / "empty"
