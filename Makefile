@@ -329,7 +329,7 @@ FIG_TABLES ?= results/figures
 ##            outside yade_scripts/scene/params.py TESTED; their product says outside_tested_range);
 ##            by default they are left out, one line each                  (default empty: left out)
 INCLUDE_UNTESTED ?=
-TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_corners fig_fabric fig_dem_vs_emt
+TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_corners fig_fabric fig_checks fig_dem_vs_emt
 FIG_COMMON    := postprocess/figures/style.py postprocess/figures/cli.py postprocess/figures/all.py
 LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
 
@@ -346,7 +346,7 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 paper-tables: FIG_TABLES = docs/figures
 paper-tables: loci ## make loci with FIG_TABLES=docs/figures: refresh the paper's committed figure tables from the runs under RUNS
 
-figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric) and DEM-vs-EMT from the tables in FIG_TABLES (the paper's committed ones, no run needed: FIG_TABLES=docs/figures); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric), size and law (fig_checks) and DEM-vs-EMT from the tables in FIG_TABLES (the paper's committed ones, no run needed: FIG_TABLES=docs/figures); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
@@ -355,8 +355,8 @@ $(FIG_TABLES)/fig5.pdf $(FIG_TABLES)/fig6.pdf $(FIG_TABLES)/fig7.pdf: $(FIG_TABL
 	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig$*
 $(FIG_TABLES)/fig8.pdf: $(LOCI_CSVS) postprocess/figures/fig8.py $(FIG_COMMON) | $(SETUP)
 	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig8
-# the paper's conditions: the corner states, the fabric series (skipped, said so, by a table without them)
-$(FIG_TABLES)/fig_corners.pdf $(FIG_TABLES)/fig_fabric.pdf: $(FIG_TABLES)/%.pdf: $(LOCI_CSVS) postprocess/figures/%.py \
+# the paper's conditions: the corner states, the fabric series, size and law (skipped, said so, by a table without them)
+$(FIG_TABLES)/fig_corners.pdf $(FIG_TABLES)/fig_fabric.pdf $(FIG_TABLES)/fig_checks.pdf: $(FIG_TABLES)/%.pdf: $(LOCI_CSVS) postprocess/figures/%.py \
   postprocess/figures/fig8.py postprocess/loci_measures.py $(FIG_COMMON) | $(SETUP)
 	$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only $*
 $(FIG_TABLES)/fig_dem_vs_emt.pdf: $(FIG_TABLES)/dem_vs_emt.csv postprocess/figures/fig_dem_vs_emt.py \

@@ -27,10 +27,10 @@ from postprocess.runs import find_triaxial, load_triaxial
 
 #: the figure modules of this package, in paper order (Figs. 1–3, fig1–fig3, come from
 #: `make emt-figures`; Table I from `make table1`)
-FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_dem_vs_emt")
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_checks", "fig_dem_vs_emt")
 #: the figures drawn from the tables (``--tables``) that ``--write-tables`` writes; Fig. 4 has a
 #: table of its own (``fig4 --export``), drawn with ``--tables`` when named (``--only fig4``)
-TABLE_FIGURES = ("fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_dem_vs_emt")
+TABLE_FIGURES = ("fig5", "fig6", "fig7", "fig8", "fig_corners", "fig_fabric", "fig_checks", "fig_dem_vs_emt")
 #: arguments that make a figure read the runs where its default is another input
 RUNS_ARGS = {"fig4": ["--runs"]}
 

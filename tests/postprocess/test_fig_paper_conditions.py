@@ -81,3 +81,37 @@ def test_fabric_needs_two_states_of_the_series():
     tables, _ = corner_tables()          # aniso-dense is the series' only state here
     with pytest.raises(MissingInput, match="fewer than two states"):
         fig_fabric.make_figure(tables)
+
+
+def check_tables(with_size=True, with_law=True):
+    """The corners, plus the dense pair at N = 8000 (three pressures, b 0.7 and 0.9) and under the
+    linear law (b 0.75 and 0.95)."""
+    rng = np.random.default_rng(9)
+    extra = []
+    for (pk, end), b8, bl in ((("aniso", "aniso-dense"), 0.7, 0.75), (("iso", "handover"), 0.9, 0.95)):
+        if with_size:
+            extra += [dict(r, N=8000) for r in _state(pk, end, b8, 0.02, 0.636, rng, seeds=2)
+                      if r["P_Pa"] in (1e5, 8e5, 5e6)]
+        if with_law:
+            extra += [dict(r, model="linear") for r in _state(pk, end, bl, 0.02, 0.636, rng)]
+    return corner_tables(extra)[0]
+
+
+def test_checks_set_each_dense_state_against_its_other_size_and_law():
+    from postprocess.figures import fig_checks
+    fig = fig_checks.make_figure(check_tables())
+    g = lines_by_gid(fig)
+    assert {k for k in g if k.startswith("qp:")} == {
+        f"qp:{s}:{v}" for s in ("aniso-dense", "iso-dense") for v in ("N = 2000", "N = 8000")} | {
+        f"qp:{s}:{v}" for s in ("aniso-dense", "iso-dense") for v in ("Hertz–Mindlin", "linear spring–dashpot")}
+    assert len(g["qp:aniso-dense:N = 8000"][0]) == 3
+    for gid, b in (("fit:aniso-dense:N = 8000", 0.7), ("fit:iso-dense:linear spring–dashpot", 0.95),
+                   ("fit:aniso-dense:N = 2000", 0.8)):
+        x, y = g[gid]
+        assert np.polyfit(np.log(x), np.log(y), 1)[0] + 1 == pytest.approx(b, abs=0.03), gid
+    plt.close(fig)
+    one = fig_checks.make_figure(check_tables(with_law=False))
+    assert len([a for a in one.axes if a.get_ylabel()]) == 1 and "size" in one.axes[0].get_title(loc="left")
+    plt.close(one)
+    with pytest.raises(MissingInput, match="two sizes or under two contact laws"):
+        fig_checks.make_figure(corner_tables()[0])

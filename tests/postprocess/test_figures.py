@@ -115,6 +115,12 @@ def _fabric():
     return fig_fabric.make_figure(series_tables())
 
 
+def _checks():
+    from postprocess.figures import fig_checks
+    from tests.postprocess.test_fig_paper_conditions import check_tables
+    return fig_checks.make_figure(check_tables())
+
+
 def _dem_vs_emt():
     from postprocess.figures import fig_dem_vs_emt
     return fig_dem_vs_emt.make_figure(fig_dem_vs_emt.load_table(TABLES))
@@ -180,6 +186,7 @@ BUILDERS = {
     "fig8": lambda tmp: _fig8(),
     "fig_corners": lambda tmp: _corners(),
     "fig_fabric": lambda tmp: _fabric(),
+    "fig_checks": lambda tmp: _checks(),
     "fig_dem_vs_emt": lambda tmp: _dem_vs_emt(),
     "fig_sliding": lambda tmp: _sliding(),
     "fig_study": lambda tmp: _study(),
@@ -389,6 +396,7 @@ LABELS = {
                     (1, "y", ["q/p", "elastic limit"]), (2, "y", ["q/p", "peak"]), (-1, "x", ["p = -tr σ/3", "kPa"])],
     "fig_fabric": [(0, "y", ["b", "q ∝ p^b", "elastic limit"]), (1, "y", ["q/p", "elastic limit"]),
                    (1, "x", ["ε", "A_zz"])],
+    "fig_checks": [(0, "y", ["q/p", "q = (σ_xx - σ_zz)/2", "elastic limit"]), (-1, "x", ["p = -tr σ/3", "kPa"])],
     "fig_dem_vs_emt": [(0, "y", ["q = (σ_xx - σ_zz)/2", "kPa"]), (0, "x", ["p = -tr σ/3", "kPa"]),
                        (1, "y", ["q/p", "q = (σ_xx - σ_zz)/2"]), (1, "x", ["ε", "A_zz"])],
     "fig_sliding": [(0, "y", ["sliding fraction"]), (0, "x", ["kPa"]), (1, "y", ["m = |f_t|/(μ f_n)"]),

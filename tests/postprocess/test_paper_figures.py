@@ -149,7 +149,7 @@ def test_fig_dem_vs_emt(lab):
 
 
 #: the figures of the paper's conditions: the corner states' and the fabric series' elastic limit
-NEEDS_THE_PAPER_CAMPAIGN = ("fig_corners", "fig_fabric")
+NEEDS_THE_PAPER_CAMPAIGN = ("fig_corners", "fig_fabric", "fig_checks")
 
 
 def test_mains_write_or_skip(lab, tmp_path, monkeypatch, capsys):
