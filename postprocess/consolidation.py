@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import sys
 
 import numpy as np
 
 from postprocess.contract import conventions as C
+from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
+from postprocess.loci_measures import state_name
 from postprocess.mobilisation import confinement_path
 from postprocess.runs import elastic_summary, fine_records
 from postprocess.yieldpoint.measures import strain_yield
@@ -46,7 +49,7 @@ def row(path):
         eq, q, pm = _shear(p)
         limit = elastic_summary(fine_records(p), s)
     ramp = int(prm.get("confine_ramp_steps", 0))
-    out = {"preparation": prm.get("compaction_end", ""), "model": prm.get("model", ""), "N": int(prm.get("N", -1)),
+    out = {"preparation": state_of(prm), "model": prm.get("model", ""), "N": int(prm.get("N", -1)),
            "seed": int(prm.get("seed", -1)), "P_Pa": float(prm["P"]),
            "consolidation": prm.get("consolidation", "ramp" if ramp else "step"), "ramp_steps": ramp,
            "ramp_steps_per_decade": int(prm.get("ramp_steps_per_decade", 0)) if ramp else 0,
@@ -63,6 +66,12 @@ def row(path):
     except PlateauNotReached:
         out["q_over_p_fixed"] = np.nan
     return out
+
+
+def state_of(parameters):
+    """The prepared state a product's ``parameters`` name: the ``PREPARATION=`` name of its
+    packing and compaction end (the hand-over is aniso-loose on one packing, iso-dense on the other)."""
+    return state_name(parameters.get("packing", ""), parameters.get("compaction_end", ""))
 
 
 def _shear(p):
@@ -120,11 +129,12 @@ def main(argv=None):
             print(f"consolidation: {path}: skipped ({e})", file=sys.stderr)
     rows.sort(key=lambda r: (r["preparation"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"], r["seed"]))
     print(text(rows))
-    if a.csv:
-        with open(a.csv, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=KEYS)
-            w.writeheader()
-            w.writerows(rows)
+    if a.csv:                     # whole or not at all
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=KEYS)
+        w.writeheader()
+        w.writerows(rows)
+        atomic_write_text(a.csv, buf.getvalue())
     return 0 if rows else 1
 
 

@@ -20,3 +20,12 @@ def test_ramps_of_one_rate_pool_their_seeds_whatever_their_length():
     # a rate in steps per decade: P = 800 kPa from 200 kPa is 0.6 decade, its steps follow the rate
     rows = [_row(s, 2408 + s, per_decade=4000) for s in (1, 2, 3)]
     assert [len(v) for v in K.groups(rows).values()] == [3]
+
+
+def test_the_hand_over_of_each_packing_is_its_own_corner_state():
+    """Both packings' hand-overs record compaction_end = handover: their rows must not pool."""
+    assert K.state_of({"packing": "aniso", "compaction_end": "handover"}) == "aniso-loose"
+    assert K.state_of({"packing": "iso", "compaction_end": "handover"}) == "iso-dense"
+    assert K.state_of({"packing": "aniso", "compaction_end": "aniso-dense"}) == "aniso-dense"
+    rows = [dict(_row(1), preparation=K.state_of({"packing": pk, "compaction_end": "handover"})) for pk in ("aniso", "iso")]
+    assert sorted(len(v) for v in K.groups(rows).values()) == [1, 1]
