@@ -161,6 +161,12 @@ CLAIM_STATES = (("aniso", "aniso-dense"), ("iso", "handover"))
 #: anisotropic loose corner on the Powell packing and the isotropic dense one on the Jodrey–Tory
 CORNER_NAMES = {("aniso", "handover"): "aniso-loose", ("aniso", "aniso-dense"): "aniso-dense",
                 ("iso", "iso-loose"): "iso-loose", ("iso", "handover"): "iso-dense"}
+#: the comparisons of two corner states, (packing, compaction_end) each, in the claim table: the
+#: paper's claim (fabric at the dense state's density), density at fixed fabric, fabric when loose
+COMPARISONS = {"claim": CLAIM_STATES,
+               "density-aniso": (("aniso", "aniso-dense"), ("aniso", "handover")),
+               "density-iso": (("iso", "handover"), ("iso", "iso-loose")),
+               "fabric-loose": (("aniso", "handover"), ("iso", "iso-loose"))}
 #: the name of the fabric series pooled as one preparation in the trend table
 FABRIC_SERIES = "fabric-series"
 
@@ -240,7 +246,7 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
                 continue
             d = LS.curvature_difference(a, b)
             row = dict(zip(CLAIM_KEYS, key))
-            row.update(measure=measure, P_min_Pa=min_P_Pa, state_a="/".join(states[0]), state_b="/".join(states[1]),
+            row.update(measure=measure, P_min_Pa=min_P_Pa, state_a=state_name(*states[0]), state_b=state_name(*states[1]),
                        fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"], phi_bulk_a=a["phi_bulk_state"],
                        phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"], n_points_b=b["n_points"],
                        b_a=a["b"], b_b=b["b"], **d)
@@ -250,7 +256,7 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
 
 def claim_line(r):
     """One LOCI_CLAIM row in words."""
-    return (f"  {r['measure']:<8} {r['model']} N={r['N']} I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
+    return (f"  {r.get('comparison', 'claim'):<13} {r['measure']:<8} {r['model']} N={r['N']} I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
             f"{r['state_a']} (ε {r['fabric_eps_a']:.3f}, φ_bulk {r['phi_bulk_a']:.4f}) against {r['state_b']} "
             f"(ε {r['fabric_eps_b']:.3f}, φ_bulk {r['phi_bulk_b']:.4f}): {r['verdict']}")
 
@@ -401,10 +407,12 @@ def main(argv=None):
     print(format_rows(rows))
     print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
     print(format_trend(trend))
-    claims = [r for v in a.min_P_kPa for r in claim(runs, v * 1e3)]
+    claims = [dict(r, comparison=name) for name, states in COMPARISONS.items() for v in a.min_P_kPa
+              for r in claim(runs, v * 1e3, states)]
     cpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_claim.csv")
     loci_io.write_csv_table(loci.table_columns(claims, TBL.LOCI_CLAIM), TBL.LOCI_CLAIM, cpath)
-    print("the paper's claim: the anisotropic dense locus against the isotropic dense one (Δb = b_a − b_b):")
+    print("the paper's claim (the anisotropic dense locus against the isotropic dense one) and the other "
+          "corner comparisons (Δb = b_a − b_b):")
     print("\n".join(claim_line(r) for r in claims) or "  no (model, N, I) has both states")
     print(f"wrote {path}, {tpath}, {cpath}")
     return 0

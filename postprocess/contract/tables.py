@@ -255,13 +255,15 @@ LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
     Column("eps_max", "1", "f", "largest seed ε"),
 ) + LOCI_TREND[_NT + 2:]
 
-#: the paper's claim as a test, per measure: the curvature of the anisotropic dense state against
-#: the isotropic dense state's at one model, N, I (postprocess.loci_measures.claim)
+#: the paper's claim as a test, and the other effects between two corner states, per measure: the
+#: curvature of one state's locus against another's at one model, N, I (postprocess.loci_measures.claim)
 LOCI_CLAIM = LOCI_TREND[:_NT] + (
+    Column("comparison", "1", "s", "claim (the paper's: aniso-dense against iso-dense) | density-aniso | "
+                                   "density-iso | fabric-loose (postprocess.loci_measures.COMPARISONS)"),
     Column("measure", "1", "s", "elastic (the default: the paper's elastic limit) | plateau | peak | fixed"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
-    Column("state_a", "1", "s", "the anisotropic state, packing/compaction_end (aniso/aniso-dense)"),
-    Column("state_b", "1", "s", "the isotropic state it is set against (iso/handover: the iso-dense corner)"),
+    Column("state_a", "1", "s", "the state whose b is b_a, by its PREPARATION= name (aniso-dense)"),
+    Column("state_b", "1", "s", "the state it is set against (iso-dense)"),
     Column("fabric_eps_a", "1", "f", "ε of state a at the start of its tests (mean over points)"),
     Column("fabric_eps_b", "1", "f", "ε of state b"),
     Column("phi_bulk_a", "1", "f", "bulk solid fraction of state a (mean over points)"),

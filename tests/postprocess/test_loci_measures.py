@@ -185,7 +185,7 @@ def test_the_claim_sets_the_anisotropic_dense_locus_against_the_isotropic_dense_
         r["model"] = "linear"
     got = {r["measure"]: r for r in LM.claim(rows + lone)}
     e = got["elastic"]
-    assert (e["state_a"], e["state_b"], e["model"]) == ("aniso/aniso-dense", "iso/handover", "hertz")
+    assert (e["state_a"], e["state_b"], e["model"]) == ("aniso-dense", "iso-dense", "hertz")
     assert e["delta_b_lo"] <= -0.15 <= e["delta_b_hi"] and e["delta_b_hi"] < 0 and e["pvalue"] < 0.05
     assert e["delta_b"] == pytest.approx(e["b_a"] - e["b_b"]) and e["b_b"] == pytest.approx(1.0, abs=0.03)
     assert (e["phi_bulk_a"], e["phi_bulk_b"], e["fabric_eps_a"]) == pytest.approx((0.636, 0.639, 0.028))
@@ -237,3 +237,23 @@ def test_state_names_are_the_preparations_names():
         assert got == (name if p.product != "aniso-dense" else "aniso-dense"), name
         assert LM.in_fabric_series(p.packing, p.product) == (name in PR.SERIES or name == "aniso-dense"), name
     assert LM.state_name("iso", "dense") == "iso/dense"
+
+
+def test_the_claim_table_holds_every_corner_comparison(tmp_path):
+    """Corners planted with elastic-limit b's 0.9 (aniso-loose), 0.8 (aniso-dense), 0.95 (iso-loose)
+    and 1.0 (iso-dense): make loci's claim table has each comparison's Δb inside its interval."""
+    rng = np.random.default_rng(21)
+    planted = {("aniso", "handover"): 0.9, ("aniso", "aniso-dense"): 0.8, ("iso", "iso-loose"): 0.95,
+               ("iso", "handover"): 1.0}
+    rows = [r for (pk, end), b in planted.items() for r in _state(pk, end, b, 0.02, 0.63, rng)]
+    stem = str(tmp_path / "loci")
+    loci_io.write_csv({t: loci.table_columns(rows if t == "runs" else [], spec) for t, spec in TBL.LOCI_TABLES.items()},
+                      stem)
+    assert LM.main(["--loci", stem, "--out", str(tmp_path / "m.csv")]) == 0
+    t = loci_io.read_csv_table(str(tmp_path / "m_claim.csv"), TBL.LOCI_CLAIM)
+    got = {c: i for i, (c, m) in enumerate(zip(t["comparison"], t["measure"])) if m == "elastic"}
+    assert set(got) == set(LM.COMPARISONS)
+    for name, (a, b) in LM.COMPARISONS.items():
+        i = got[name]
+        assert (t["state_a"][i], t["state_b"][i]) == (LM.state_name(*a), LM.state_name(*b))
+        assert t["delta_b_lo"][i] <= planted[a] - planted[b] <= t["delta_b_hi"][i], name
