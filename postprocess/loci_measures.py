@@ -254,6 +254,35 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
     return out
 
 
+#: the effects of a setting on one state's curvature: (comparison, the key it varies, its reference)
+SETTING_EFFECTS = (("law", "model", "hertz"), ("size", "N", 2000))
+
+
+def setting_effects(rows, min_P_Pa=0.0, states=CLAIM_STATES):
+    """LOCI_CLAIM rows of the contact-law and size effects: under each measure, Δb = b(a) − b(b)
+    of one of ``states`` at another model (N) and at the reference one (:data:`SETTING_EFFECTS`),
+    all else equal; ``state_a``/``state_b`` name the state and the setting (``aniso-dense, linear``)."""
+    out = []
+    for measure in MEASURES:
+        got = measure_loci(rows, measure, min_P_Pa)
+        cur = [c for c in (got[2] if got else []) if (c["packing"], c["compaction_end"]) in states and not c["packing_id"]]
+        for name, key, ref in SETTING_EFFECTS:
+            others = [k for k in ("packing", "compaction_end") + CLAIM_KEYS if k != key]
+            base = {tuple(c[k] for k in others): c for c in cur if c[key] == ref}
+            for a in (c for c in cur if c[key] != ref):
+                b = base.get(tuple(a[k] for k in others))
+                if b is None:
+                    continue
+                st = state_name(a["packing"], a["compaction_end"])
+                row = {k: a[k] for k in CLAIM_KEYS}
+                row.update(comparison=name, measure=measure, P_min_Pa=min_P_Pa, state_a=f"{st}, {key} {a[key]}",
+                           state_b=f"{st}, {key} {ref}", fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"],
+                           phi_bulk_a=a["phi_bulk_state"], phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"],
+                           n_points_b=b["n_points"], b_a=a["b"], b_b=b["b"], **LS.curvature_difference(a, b))
+                out.append(row)
+    return out
+
+
 def claim_line(r):
     """One LOCI_CLAIM row in words."""
     return (f"  {r.get('comparison', 'claim'):<13} {r['measure']:<8} {r['model']} N={r['N']} I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
@@ -409,6 +438,7 @@ def main(argv=None):
     print(format_trend(trend))
     claims = [dict(r, comparison=name) for name, states in COMPARISONS.items() for v in a.min_P_kPa
               for r in claim(runs, v * 1e3, states)]
+    claims += [r for v in a.min_P_kPa for r in setting_effects(runs, v * 1e3)]
     cpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_claim.csv")
     loci_io.write_csv_table(loci.table_columns(claims, TBL.LOCI_CLAIM), TBL.LOCI_CLAIM, cpath)
     print("the paper's claim (the anisotropic dense locus against the isotropic dense one) and the other "

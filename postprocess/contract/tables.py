@@ -259,7 +259,9 @@ LOCI_MEASURES_TREND = LOCI_TREND[:3] + (
 #: curvature of one state's locus against another's at one model, N, I (postprocess.loci_measures.claim)
 LOCI_CLAIM = LOCI_TREND[:_NT] + (
     Column("comparison", "1", "s", "claim (the paper's: aniso-dense against iso-dense) | density-aniso | "
-                                   "density-iso | fabric-loose (postprocess.loci_measures.COMPARISONS)"),
+                                   "density-iso | fabric-loose (postprocess.loci_measures.COMPARISONS) | law | size "
+                                   "(one dense state at another model or N against Hertz–Mindlin, N = 2000; "
+                                   "the row's model and N are state a's)"),
     Column("measure", "1", "s", "elastic (the default: the paper's elastic limit) | plateau | peak | fixed"),
     Column("P_min_Pa", "Pa", "f", "lowest confining pressure fitted"),
     Column("state_a", "1", "s", "the state whose b is b_a, by its PREPARATION= name (aniso-dense)"),

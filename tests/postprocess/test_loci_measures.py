@@ -257,3 +257,18 @@ def test_the_claim_table_holds_every_corner_comparison(tmp_path):
         i = got[name]
         assert (t["state_a"][i], t["state_b"][i]) == (LM.state_name(*a), LM.state_name(*b))
         assert t["delta_b_lo"][i] <= planted[a] - planted[b] <= t["delta_b_hi"][i], name
+
+
+def test_the_law_and_size_effects_set_a_dense_state_against_itself_at_the_reference():
+    """aniso-dense planted b 0.8 (Hertz, N = 2000), 0.7 at N = 8000, 0.75 under the linear law: Δb
+    −0.1 (size) and −0.05 (law) inside their intervals; iso-dense has no N = 8000 run: no size row."""
+    rng = np.random.default_rng(22)
+    rows = (_state("aniso", "aniso-dense", 0.8, 0.03, 0.636, rng) + _state("iso", "handover", 1.0, 0.0, 0.638, rng)
+            + [dict(r, N=8000) for r in _state("aniso", "aniso-dense", 0.7, 0.03, 0.636, rng)]
+            + [dict(r, model="linear") for r in _state("aniso", "aniso-dense", 0.75, 0.03, 0.636, rng)])
+    got = {(r["comparison"], r["state_a"]): r for r in LM.setting_effects(rows) if r["measure"] == "elastic"}
+    assert set(got) == {("size", "aniso-dense, N 8000"), ("law", "aniso-dense, model linear")}
+    size, law = got[("size", "aniso-dense, N 8000")], got[("law", "aniso-dense, model linear")]
+    assert size["state_b"] == "aniso-dense, N 2000" and size["N"] == 8000 and size["model"] == "hertz"
+    assert size["delta_b_lo"] <= -0.1 <= size["delta_b_hi"] and size["delta_b_hi"] < 0
+    assert law["delta_b_lo"] <= -0.05 <= law["delta_b_hi"] and law["model"] == "linear"
