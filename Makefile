@@ -320,10 +320,10 @@ threads-bench: | $(SETUP) ## ms per DEM step against N (2000, 4000, 8000) with 1
 LINES   ?=
 LOCI    := results/loci.h5
 FIGDIR  := figures
-##   FIG_TABLES  folder `make loci` writes the tables Figs. 5-8 and the DEM-vs-EMT figure are drawn
-##            from, and `make figures` draws them in (default results/figures: a run never rewrites
-##            the paper's committed tables); the paper's: FIG_TABLES=docs/figures, which
-##            `make paper-tables` refreshes from the runs                (default results/figures)
+##   FIG_TABLES  folder `make loci` writes the figures' tables to, and `make figures` draws them in
+##            (default results/figures: a run never rewrites the committed tables); the paper
+##            campaign's: FIG_TABLES=docs/figures/paper, which `make paper-tables` refreshes from
+##            the runs; the step-confined strength campaign's: docs/figures  (default results/figures)
 FIG_TABLES ?= results/figures
 ##   INCLUDE_UNTESTED  1: `make loci` fits the runs made outside the tested ranges too (N, I, P
 ##            outside yade_scripts/scene/params.py TESTED; their product says outside_tested_range);
@@ -341,10 +341,12 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
 	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
+	@# the state each consolidation left at P: the sliding fraction the EMT's premise is checked on
+	$(PY) -m postprocess.consolidation --runs $(RUNS) --csv $(FIG_TABLES)/consolidation.csv > /dev/null
 
-# the paper's committed tables (docs/figures), rewritten only when asked for by name
-paper-tables: FIG_TABLES = docs/figures
-paper-tables: loci ## make loci with FIG_TABLES=docs/figures: refresh the paper's committed figure tables from the runs under RUNS
+# the paper campaign's committed tables (docs/figures/paper), rewritten only when asked for by name
+paper-tables: FIG_TABLES = docs/figures/paper
+paper-tables: loci ## make loci with FIG_TABLES=docs/figures/paper: refresh the paper campaign's committed tables from the runs under RUNS
 
 figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric), size and law (fig_checks) and DEM-vs-EMT from the tables in FIG_TABLES (the paper's committed ones, no run needed: FIG_TABLES=docs/figures); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4

@@ -13,6 +13,7 @@ scatter when the ramp is doubled.
 Usage::
 
     python -m postprocess.consolidation runs/aniso-N2000-s*/hertz/triax_P*.h5 [--csv out.csv]
+    python -m postprocess.consolidation --runs runs --csv results/figures/consolidation.csv   # make loci
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
 from postprocess.loci_measures import state_name
 from postprocess.mobilisation import confinement_path
-from postprocess.runs import elastic_summary, fine_records
+from postprocess.runs import elastic_summary, find_triaxial, fine_records
 from postprocess.yieldpoint.measures import strain_yield
 from postprocess.yieldpoint.results import PlateauNotReached
 
@@ -118,11 +119,14 @@ def text(rows):
 def main(argv=None):
     """``python -m postprocess.consolidation <triaxial products>``: print the seed means (and write the rows)."""
     ap = argparse.ArgumentParser(prog="python -m postprocess.consolidation", description=__doc__.split("\n")[0])
-    ap.add_argument("products", nargs="+")
+    ap.add_argument("products", nargs="*")
+    ap.add_argument("--runs", help="every finished triaxial product under this folder, beside the ones named")
     ap.add_argument("--csv", help="write every row to this CSV")
     a = ap.parse_args(argv)
+    if not a.products and not a.runs:
+        ap.error("name the triaxial products, or --runs FOLDER")
     rows = []
-    for path in a.products:
+    for path in a.products + (find_triaxial(a.runs) if a.runs else []):
         try:
             rows.append(row(path))
         except (KeyError, OSError, ValueError) as e:
@@ -135,7 +139,8 @@ def main(argv=None):
         w.writeheader()
         w.writerows(rows)
         atomic_write_text(a.csv, buf.getvalue())
-    return 0 if rows else 1
+    # a folder may hold none yet (make loci on products made before the confinement records)
+    return 0 if rows or not a.products else 1
 
 
 if __name__ == "__main__":
