@@ -24,6 +24,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 
@@ -154,10 +155,17 @@ def state_phi_bulk(path, prm):
         return np.nan
     upstream = os.path.join(os.path.dirname(os.path.abspath(path)), name[: -len(".yade.gz")] + ".h5")
     try:
-        with Product(upstream) as pr:
-            return float(pr.summary.get("phi_bulk_final", np.nan))
+        return _phi_bulk_final(upstream, os.stat(upstream).st_mtime_ns)
     except (OSError, SchemaError, ValueError, KeyError):
         return np.nan
+
+
+@functools.lru_cache(maxsize=256)
+def _phi_bulk_final(path, mtime_ns):
+    """``phi_bulk_final`` of the compressed product ``path`` as it was at ``mtime_ns`` (a state's
+    seven pressures read it once)."""
+    with Product(path) as pr:
+        return float(pr.summary.get("phi_bulk_final", np.nan))
 
 
 def mark_duplicates(rows, inputs, log=None):
