@@ -244,14 +244,19 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
             a, b = (by_state.get(tuple(st) + key) for st in states)
             if a is None or b is None:
                 continue
-            d = LS.curvature_difference(a, b)
-            row = dict(zip(CLAIM_KEYS, key))
-            row.update(measure=measure, P_min_Pa=min_P_Pa, state_a=state_name(*states[0]), state_b=state_name(*states[1]),
-                       fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"], phi_bulk_a=a["phi_bulk_state"],
-                       phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"], n_points_b=b["n_points"],
-                       b_a=a["b"], b_b=b["b"], **d)
-            out.append(row)
+            out.append(difference_row(a, b, state_name(*states[0]), state_name(*states[1]), measure=measure,
+                                      P_min_Pa=min_P_Pa))
     return out
+
+
+def difference_row(a, b, state_a, state_b, **more):
+    """A LOCI_CLAIM row: Δb of curvature rows ``a`` and ``b`` (:func:`postprocess.locus_stats.curvature_difference`),
+    their states' names, ε, φ_bulk and points, ``a``'s CLAIM_KEYS, and ``more`` columns."""
+    row = {k: a[k] for k in CLAIM_KEYS}
+    row.update(state_a=state_a, state_b=state_b, fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"],
+               phi_bulk_a=a["phi_bulk_state"], phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"],
+               n_points_b=b["n_points"], b_a=a["b"], b_b=b["b"], **more, **LS.curvature_difference(a, b))
+    return row
 
 
 #: the effects of a setting on one state's curvature: (comparison, the key it varies, its reference)
@@ -274,18 +279,15 @@ def setting_effects(rows, min_P_Pa=0.0, states=CLAIM_STATES):
                 if b is None:
                     continue
                 st = state_name(a["packing"], a["compaction_end"])
-                row = {k: a[k] for k in CLAIM_KEYS}
-                row.update(comparison=name, measure=measure, P_min_Pa=min_P_Pa, state_a=f"{st}, {key} {a[key]}",
-                           state_b=f"{st}, {key} {ref}", fabric_eps_a=a["fabric_eps0"], fabric_eps_b=b["fabric_eps0"],
-                           phi_bulk_a=a["phi_bulk_state"], phi_bulk_b=b["phi_bulk_state"], n_points_a=a["n_points"],
-                           n_points_b=b["n_points"], b_a=a["b"], b_b=b["b"], **LS.curvature_difference(a, b))
-                out.append(row)
+                out.append(difference_row(a, b, f"{st}, {key} {a[key]}", f"{st}, {key} {ref}", comparison=name,
+                                          measure=measure, P_min_Pa=min_P_Pa))
     return out
 
 
 def claim_line(r):
     """One LOCI_CLAIM row in words."""
-    return (f"  {r.get('comparison', 'claim'):<13} {r['measure']:<8} {r['model']} N={r['N']} I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
+    return (f"  {r.get('comparison', 'claim'):<13} {r['measure']:<8} {r['model']} N={r['N']} "
+            f"I={r['inertial_number']:g}, P ≥ {r['P_min_Pa'] / 1e3:g} kPa: "
             f"{r['state_a']} (ε {r['fabric_eps_a']:.3f}, φ_bulk {r['phi_bulk_a']:.4f}) against {r['state_b']} "
             f"(ε {r['fabric_eps_b']:.3f}, φ_bulk {r['phi_bulk_b']:.4f}): {r['verdict']}")
 
