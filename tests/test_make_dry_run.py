@@ -72,6 +72,7 @@ def test_make_loci_writes_the_figure_tables_into_results_unless_asked(tmp_path):
     paper = _make_n("paper-tables", f"RUNS={tmp_path}").stdout
     assert "--write-tables docs/figures/paper" in paper and "--out docs/figures/paper/loci_measures.csv" in paper, paper
     assert "--csv docs/figures/paper/consolidation.csv" in paper, paper
+    assert "--out docs/figures/paper/elastic_level.csv" in paper, paper
     mine = _make_n("loci", f"RUNS={tmp_path}", "FIG_TABLES=mine").stdout
     assert "--write-tables mine" in mine
 

@@ -380,6 +380,21 @@ STATES_TABLE = (
 )
 
 #: the loci runs' columns that key a row of ELASTIC_ERROR (the shear's inertial number last)
+#: the elastic-limit loci's sensitivity to the irreversibility level W* (postprocess.elastic_level,
+#: docs/loci.md): one row per level and state (b) or comparison (Δb, as LOCI_CLAIM)
+ELASTIC_LEVEL = (
+    Column("level", "1", "f", "the level W* the excess frictional dissipation over p V reaches (default 1e-4)"),
+    Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...)"),
+    Column("name", "1", "s", "the state's PREPARATION= name, or state_a − state_b"),
+    Column("model", "1", "s", "contact law"),
+    Column("N", "1", "i", "particles"),
+    Column("n_points", "1", "i", "pressures of the locus (of state a for a comparison)"),
+    Column("b", "1", "f", "exponent of q = q_ref (p/p_ref)^b, or Δb = b_a − b_b"),
+    Column("b_lo", "1", "f", "lower end of its 95 % interval"),
+    Column("b_hi", "1", "f", "upper end of its 95 % interval"),
+    Column("pvalue", "1", "f", "p-value of b = 1, or of Δb = 0"),
+)
+
 ELASTIC_ERROR_KEYS = ("packing", "N", "model", "compaction_end", "P_Pa", "inertial_number")
 #: the elastic limit's error bar and rate convergence (postprocess.elastic_error, docs/yield.md, "Error
 #: and rate"): one row per ELASTIC_ERROR_KEYS of the runs given, seeds pooled

@@ -1,0 +1,113 @@
+"""The elastic-limit loci's sensitivity to the irreversibility level W* of the measure.
+
+The elastic limit is where the excess frictional dissipation over p V reaches W* = 1e-4
+(:mod:`postprocess.yieldpoint.elastic`, docs/yield.md): a stated choice, like metals' 0.2 %
+offset. A locus's exponent b, and the difference of two states' b's, may depend on it. This
+module measures every run of a loci runs table again at other levels, on the product's fine
+records (the same crossing, bootstrap and confined-creep term), and fits the loci of each level
+as ``make loci`` does (:func:`postprocess.loci_measures.measure_loci`,
+:func:`postprocess.loci_measures.claim`): the spread over levels is the measure's own systematic
+uncertainty, beside the statistical intervals.
+
+    python -m postprocess.elastic_level docs/figures/paper/loci_runs.csv [--levels 3e-5 1e-4 3e-4] [--out ...]
+
+The runs table's ``path`` column names the products; a run whose product is not there, or has
+no fine records, is left out of every level.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from postprocess import loci, loci_io
+from postprocess import loci_measures as LM
+from postprocess.contract import tables as TBL
+from postprocess.contract.h5md import Product
+from postprocess.runs import fine_records
+from postprocess.yieldpoint import elastic as EL
+from postprocess.yieldpoint.results import PlateauNotReached
+
+#: the levels measured by default: a factor of about 3 either side of the default
+LEVELS = (3e-5, 1e-4, 3e-4)
+
+
+def limits(path, levels, n_boot=200):
+    """``{level: elastic-limit /summary entries}`` of the product at ``path``, or None without fine records."""
+    with Product(path) as pr:
+        fine, summary = fine_records(pr), dict(pr.summary)
+    if fine is None or np.any(np.isfinite(fine["sliding_interior"])):
+        return None                      # a crystal's limit is its first sliding, no level
+    k = EL.product_rows(fine["eps_q"], fine["dissipation"])
+    out = {}
+    for level in levels:
+        try:
+            yp, why = EL.elastic_limit(fine["eps_q"][k], fine["q"][k], fine["p"][k], level=level,
+                                       dissipation=fine["dissipation"][k], volume=fine["volume"][k],
+                                       time=fine["time"][k], creep_rate=EL.summary_creep_rate(summary),
+                                       n_boot=n_boot), None
+        except (PlateauNotReached, ValueError) as e:
+            yp, why = None, str(e)
+        out[level] = (EL.summary_entries(yp, why), float(summary.get("p_dev_rms", 0.0)))
+    return out
+
+
+def level_rows(runs, levels, log=print):
+    """``{level: LOCI_RUNS rows with their elastic columns measured at that level}`` of the runs
+    table's ``ok`` rows whose product has fine records."""
+    out = {level: [] for level in levels}
+    for r in runs:
+        if r["status"] != "ok":
+            continue
+        try:
+            got = limits(r["path"], levels)
+        except OSError as e:
+            log(f"elastic_level: {r['path']}: left out ({e})")
+            continue
+        for level, (entries, rms) in (got or {}).items():
+            blank = {k: np.nan for k in ("eps_q_elastic", "p_elastic_Pa", "p_elastic_err_Pa", "q_elastic_Pa",
+                                         "q_elastic_err_Pa")}     # not reached at this level: no point
+            out[level].append({**r, **blank, **loci.elastic_columns(entries, rms)})
+    return out
+
+
+def table(by_level):
+    """ELASTIC_LEVEL rows: per level, every state's b and every corner comparison's Δb."""
+    out = []
+    for level, rows in by_level.items():
+        got = LM.measure_loci(rows, "elastic")
+        for c in (got[2] if got else []):
+            out.append(dict(level=level, row="state", name=LM.state_name(c["packing"], c["compaction_end"]),
+                            model=c["model"], N=c["N"], n_points=c["n_points"], b=c["b"], b_lo=c["b_lo"],
+                            b_hi=c["b_hi"], pvalue=c["b_pvalue"]))
+        for comp, states in LM.COMPARISONS.items():
+            for d in (d for d in LM.claim(rows, 0.0, states) if d["measure"] == "elastic"):
+                out.append(dict(level=level, row=comp, name=f"{d['state_a']} − {d['state_b']}", model=d["model"],
+                                N=d["N"], n_points=d["n_points_a"], b=d["delta_b"], b_lo=d["delta_b_lo"],
+                                b_hi=d["delta_b_hi"], pvalue=d["pvalue"]))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m postprocess.elastic_level", description=__doc__.splitlines()[0])
+    ap.add_argument("runs", help="a loci runs table (loci_runs.csv of make loci)")
+    ap.add_argument("--levels", type=float, nargs="+", default=list(LEVELS), help="W* values (default 3e-5 1e-4 3e-4)")
+    ap.add_argument("--out", help="CSV to write (ELASTIC_LEVEL columns)")
+    a = ap.parse_args(argv)
+    bad = [v for v in a.levels if not (np.isfinite(v) and 0 < v < 0.1)]
+    if bad:
+        ap.error(f"--levels {bad[0]:g}: allowed 0 < W* < 0.1 (a work over p V)")
+    t = loci_io.read_csv_table(a.runs, TBL.LOCI_RUNS)
+    runs = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
+    rows = table(level_rows(runs, a.levels))
+    for r in rows:
+        print(f"W* {r['level']:<7g} {r['row']:<14} {r['name']:<28} {r['model']:<7} N={r['N']:<5} "
+              f"{r['b']:.3f} [{r['b_lo']:.3f}, {r['b_hi']:.3f}]")
+    if a.out:
+        loci_io.write_csv_table(loci.table_columns(rows, TBL.ELASTIC_LEVEL), TBL.ELASTIC_LEVEL, a.out)
+    return 0 if rows else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
