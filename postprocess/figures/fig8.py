@@ -1,8 +1,8 @@
 """Fig. 8: DEM yield loci of both packings, q against p, with the power-law fits and their b.
 
 "Numerical results for the anisotropic sample (square) and isotropic one (diamond).
-Both q and p are in kPa." Until the Fig. 8 campaign at the paper's conditions lands, the top
-panels show the yield measures the README's answer rests on (docs/loci.md, "The answer"): the
+Both q and p are in kPa." This figure draws the strength campaign (its tables in docs/figures;
+the paper's conditions are fig_corners'): the top panels show its yield measures (docs/loci.md, "The strength campaign"): the
 peak of the paper's q (the strength; filled markers, solid fit) and q at a fixed deviatoric
 strain ε_q = 0.03 (open markers, dashed fit), each point the seed mean (p, q) of the runs
 table's columns for that measure (:mod:`postprocess.loci_measures`, the same points and fits as
@@ -139,7 +139,7 @@ def peak_points(pts, idx):
     return (v, hw) if np.isfinite(v).any() else None
 
 
-#: the yield measures the README's answer rests on, drawn on top (docs/loci.md, "The answer")
+#: the strength campaign's yield measures, drawn on top (docs/loci.md, "The strength campaign")
 HEADLINE = ("peak", "fixed")
 #: how each measure is named, and drawn: marker filled?, fit line style
 MEASURE_NAME = {"peak": "peak of q", "fixed": r"q at $\varepsilon_q$ = 0.03", "plateau": r"$q_T$-plateau onset"}
