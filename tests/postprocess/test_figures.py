@@ -41,7 +41,7 @@ from postprocess.figures import style  # noqa: E402
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TABLES = os.path.join(REPO, "docs", "figures")
 #: the paper campaign's committed tables (docs/loci.md, "At the paper's conditions")
-PAPER_TABLES = os.path.join(REPO, "docs", "figures", "paper-s1")
+PAPER_TABLES = os.path.join(REPO, "docs", "figures", "paper")
 
 #: smallest font a column-width figure may carry [pt]
 MIN_FONT_PT = 5.5
@@ -443,13 +443,21 @@ def _measures():
     return out
 
 
+def _two(x):
+    """A README number: two decimals, a typographic minus."""
+    return f"{float(x):.2f}".replace("-", "−")
+
+
 def test_readme_headline_numbers_are_the_tables():
-    """The README states the b's of the peak and fixed-strain measures that fig8 prints."""
-    m = _measures()
+    """The README states the paper's claim as the committed claim table has it: the elastic-limit b
+    of the dense pair and their Δb with its interval (Hertz–Mindlin, N = 2000, every pressure)."""
+    with open(os.path.join(PAPER_TABLES, "loci_measures_claim.csv"), newline="") as f:
+        row = next(r for r in csv.DictReader(f) if (r["comparison"], r["measure"], r["model"], r["N"]) ==
+                   ("claim", "elastic", "hertz", "2000") and float(r["P_min_Pa"]) == 0)
     readme = open(os.path.join(REPO, "README.md")).read()
-    for key in (("aniso", "peak"), ("aniso", "fixed"), ("iso", "peak"), ("iso", "fixed")):
-        b, lo, hi = m[key]
-        assert f"{b:.3f} [{lo:.3f}, {hi:.3f}]" in readme, key
+    assert f"b = {_two(row['b_a'])} and {_two(row['b_b'])}" in readme, (row["b_a"], row["b_b"])
+    want = f"Δb = {_two(row['delta_b'])} [{_two(row['delta_b_lo'])}, {_two(row['delta_b_hi'])}]"
+    assert want in readme, want
 
 
 def test_fig8_top_panel_shows_the_headline_measures(figures):
