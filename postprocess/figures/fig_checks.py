@@ -22,6 +22,8 @@ from postprocess import loci_measures as LM
 from postprocess.figures import fig8, fig_corners, style
 from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
 
+#: the pressures a locus needs to be set beside another (a power law with a residual)
+MIN_POINTS = 3
 #: the key's index of what each panel varies (fig8's key: packing, model, N, ...), its reference value
 CHECKS = (("size", 2, 2000), ("law", 1, "hertz"))
 
@@ -38,12 +40,13 @@ def dense_groups(points):
 
 def pairs(groups, where, reference):
     """``[(state, reference (key, idx), other (key, idx))]``: each dense state's locus at the
-    reference setting beside the one that differs from it only at key index ``where``."""
+    reference setting beside the one that differs from it only at key index ``where`` and has
+    at least :data:`MIN_POINTS` pressures."""
     out = []
     for (name, setting), ref in sorted(groups.items()):
         if ref[0][where] != reference:
             continue
-        others = [g for (n, s), g in groups.items() if n == name and g[0][where] != reference
+        others = [g for (n, s), g in groups.items() if n == name and g[0][where] != reference and len(g[1]) >= MIN_POINTS
                   and all(a == b for i, (a, b) in enumerate(zip(s, setting)) if i + 1 != where)]
         if others:
             other = max(others, key=lambda g: (g[0][where] if where == 2 else 0, len(g[1])))

@@ -113,5 +113,10 @@ def test_checks_set_each_dense_state_against_its_other_size_and_law():
     one = fig_checks.make_figure(check_tables(with_law=False))
     assert len([a for a in one.axes if a.get_ylabel()]) == 1 and "size" in one.axes[0].get_title(loc="left")
     plt.close(one)
+    # one linear run at one pressure is no locus to set beside the Hertz one
+    tables, rows = corner_tables()
+    lone = [dict(r, model="linear") for r in rows if r["P_Pa"] == 8e5 and r["compaction_end"] == "aniso-dense"]
+    with pytest.raises(MissingInput):
+        fig_checks.make_figure({"runs": loci.table_columns(rows + lone, TBL.LOCI_RUNS)})
     with pytest.raises(MissingInput, match="two sizes or under two contact laws"):
         fig_checks.make_figure(corner_tables()[0])
