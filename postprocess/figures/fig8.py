@@ -38,6 +38,8 @@ from postprocess.yieldpoint.plateau import FIXED_STRAIN
 
 #: markers of the paper: anisotropic squares, isotropic diamonds
 MARKERS = {"aniso": "s", "iso": "D"}
+#: preparations only the paper's conditions have (their tables are fig_corners')
+CORNER_ONLY = ("aniso-dense", "iso-loose")
 #: a legend entry of a fit line with its marker on it
 HM = {tuple: HandlerTuple(ndivide=1)}
 #: contact laws as a reader knows them
@@ -209,6 +211,9 @@ def make_figure(tables, measures=HEADLINE):
     gr = groups(pts)
     if not gr:
         raise MissingInput("the loci table has no point (no run reached the q_T plateau)")
+    if any(str(e) in CORNER_ONLY for e in pts.get("compaction_end", ())):
+        raise MissingInput("the tables hold the corner states of the paper's conditions, which fig_corners "
+                           "draws; fig8 draws the strength campaign")
     heads = [(m, t) for m in measures for t in [measure_tables(tables, m)] if t is not None]
     plateau_below = bool(heads)
     if not heads:                              # an older table: the plateau measure on top, said so

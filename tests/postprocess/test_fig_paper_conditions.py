@@ -120,3 +120,13 @@ def test_checks_set_each_dense_state_against_its_other_size_and_law():
         fig_checks.make_figure({"runs": loci.table_columns(rows + lone, TBL.LOCI_RUNS)})
     with pytest.raises(MissingInput, match="two sizes or under two contact laws"):
         fig_checks.make_figure(corner_tables()[0])
+
+
+def test_fig8_leaves_the_corner_states_to_fig_corners():
+    from postprocess.figures import fig8
+    _, rows = corner_tables()
+    pts, fits, cur = LM.measure_loci(rows, "plateau")
+    tables = {"runs": loci.table_columns(rows, TBL.LOCI_RUNS), "points": loci.table_columns(pts, TBL.LOCI_POINTS),
+              "fits": loci.table_columns(fits, TBL.LOCI_FITS), "curvature": loci.table_columns(cur, TBL.LOCI_CURVATURE)}
+    with pytest.raises(MissingInput, match="fig_corners"):
+        fig8.make_figure(tables)
