@@ -55,10 +55,12 @@ def limits(path, levels, n_boot=200):
 
 def level_rows(runs, levels, log=print):
     """``{level: LOCI_RUNS rows with their elastic columns measured at that level}`` of the runs
-    table's ``ok`` rows whose product has fine records."""
+    table's rows whose product has fine records, except those it left out (a duplicate, one
+    outside the tested ranges: :data:`postprocess.loci.LEFT_OUT`); a run whose q_T plateau was not
+    reached has an elastic limit all the same."""
     out = {level: [] for level in levels}
     for r in runs:
-        if r["status"] != "ok":
+        if r["status"] in loci.LEFT_OUT:
             continue
         try:
             got = limits(r["path"], levels)

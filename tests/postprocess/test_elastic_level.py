@@ -27,6 +27,7 @@ def _runs(tmp_path):
 
 def test_the_default_level_is_the_runs_table_and_a_higher_level_a_later_limit(tmp_path):
     rows = _runs(tmp_path)
+    rows[0]["status"] = "not_reached"      # its q_T plateau: its elastic limit is a point all the same
     by = EV.level_rows(rows, (3e-5, 1e-4, 3e-4), log=lambda m: None)
     assert [len(v) for v in by.values()] == [len(rows)] * 3
     for r, again in zip(rows, by[1e-4]):          # the default level: the runs table's own limit
@@ -34,6 +35,10 @@ def test_the_default_level_is_the_runs_table_and_a_higher_level_a_later_limit(tm
         assert again["q_elastic_err_Pa"] == pytest.approx(r["q_elastic_err_Pa"], rel=1e-9)
     ratio = {L: np.array([r["q_elastic_Pa"] / r["p_elastic_Pa"] for r in v]) for L, v in by.items()}
     assert np.all(ratio[3e-5] < ratio[1e-4]) and np.all(ratio[1e-4] < ratio[3e-4])
+    from postprocess import loci_measures as LM
+    want = {c["compaction_end"]: c["b"] for c in LM.measure_loci(rows, "elastic")[2]}
+    got = {c["compaction_end"]: c["b"] for c in LM.measure_loci(by[1e-4], "elastic")[2]}
+    assert got == pytest.approx(want, rel=1e-12)        # make loci's own loci at the default level
     t = EV.table(by)
     states = {(r["level"], r["name"]) for r in t if r["row"] == "state"}
     assert states == {(L, s) for L in (3e-5, 1e-4, 3e-4) for s in ("aniso-dense", "iso-dense")}
