@@ -350,7 +350,7 @@ paper-tables: loci ## make loci with FIG_TABLES=docs/figures/paper: refresh the 
 	@# the elastic-limit loci at W* = 3e-5, 1e-4, 3e-4: the measure's own systematic (a few minutes)
 	$(PY) -m postprocess.elastic_level $(FIG_TABLES)/loci_runs.csv --out $(FIG_TABLES)/elastic_level.csv
 
-figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric), size and law (fig_checks) and DEM-vs-EMT from the tables in FIG_TABLES (the paper's committed ones, no run needed: FIG_TABLES=docs/figures); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
+figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric), size and law (fig_checks) and DEM-vs-EMT from the tables in FIG_TABLES (no run needed: FIG_TABLES=docs/figures/paper, the paper campaign's committed ones); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4
 
 # a figure is redrawn when its table or its code is newer (the PNG is written beside the PDF)
