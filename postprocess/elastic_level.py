@@ -78,13 +78,14 @@ def table(by_level):
     """ELASTIC_LEVEL rows: per level, every state's b and every corner comparison's Δb."""
     out = []
     for level, rows in by_level.items():
-        got = LM.measure_loci(rows, "elastic")
+        fitted = LM.fit_measures(rows, measures=("elastic",))
+        got = fitted["elastic"]
         for c in (got[2] if got else []):
             out.append(dict(level=level, row="state", name=LM.state_name(c["packing"], c["compaction_end"]),
                             model=c["model"], N=c["N"], n_points=c["n_points"], b=c["b"], b_lo=c["b_lo"],
                             b_hi=c["b_hi"], pvalue=c["b_pvalue"]))
         for comp, states in LM.COMPARISONS.items():
-            for d in (d for d in LM.claim(rows, 0.0, states) if d["measure"] == "elastic"):
+            for d in LM.claim(rows, 0.0, states, fitted):
                 out.append(dict(level=level, row=comp, name=f"{d['state_a']} − {d['state_b']}", model=d["model"],
                                 N=d["N"], n_points=d["n_points_a"], b=d["delta_b"], b_lo=d["delta_b_lo"],
                                 b_hi=d["delta_b_hi"], pvalue=d["pvalue"]))

@@ -116,7 +116,13 @@ def measure_loci(rows, measure, min_P_Pa=0.0):
     return (points, *loci.fit_points(points, mr))
 
 
-def summarise(rows, min_P_Pa=0.0):
+def fit_measures(rows, min_P_Pa=0.0, measures=tuple(MEASURES)):
+    """``{measure: measure_loci(rows, measure, min_P_Pa)}``: every measure's loci, fitted once for
+    the tables that read them (:func:`summarise`, :func:`claim`, :func:`setting_effects`)."""
+    return {m: measure_loci(rows, m, min_P_Pa) for m in measures}
+
+
+def summarise(rows, min_P_Pa=0.0, fitted=None):
     """LOCI_MEASURES rows: per (packing …) and measure, the locus's curvature and slope.
 
     Parameters
@@ -126,12 +132,14 @@ def summarise(rows, min_P_Pa=0.0):
         :func:`postprocess.loci.run_row`).
     min_P_Pa : float
         Points below this confining pressure are left out [Pa].
+    fitted : dict, optional
+        :func:`fit_measures` of ``rows`` and ``min_P_Pa``, when the caller has it.
     """
     out = []
-    for measure, (_, _, _, _, desc) in MEASURES.items():
-        got = measure_loci(rows, measure, min_P_Pa)
+    for measure, got in (fitted if fitted is not None else fit_measures(rows, min_P_Pa)).items():
         if got is None:
             continue
+        desc = MEASURES[measure][4]
         points, fits, curvature = got
         origin = {tuple(f[k] for k in loci.FIT_KEYS): f for f in fits if f["fit"] == "origin"}
         for c in curvature:
@@ -217,7 +225,7 @@ def fabric_series_rows(rows):
 CLAIM_KEYS = ("model", "N", "inertial_number", "rotations", "boundary", "consolidation")
 
 
-def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
+def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES, fitted=None):
     """LOCI_CLAIM rows: under each measure, Δb = b(state a) − b(state b) of the two states' loci
     at one model, N, I, rotation setting and boundary (generated packings only).
 
@@ -229,10 +237,11 @@ def claim(rows, min_P_Pa=0.0, states=CLAIM_STATES):
         Points below this confining pressure are left out [Pa].
     states : pair of (packing, compaction_end)
         The two states (default :data:`CLAIM_STATES`).
+    fitted : dict, optional
+        :func:`fit_measures` of ``rows`` and ``min_P_Pa`` (only its measures are compared).
     """
     out = []
-    for measure in MEASURES:
-        got = measure_loci(rows, measure, min_P_Pa)
+    for measure, got in (fitted if fitted is not None else fit_measures(rows, min_P_Pa)).items():
         if got is None:
             continue
         curvature = got[2]
@@ -263,13 +272,13 @@ def difference_row(a, b, state_a, state_b, **more):
 SETTING_EFFECTS = (("law", "model", "hertz"), ("size", "N", 2000))
 
 
-def setting_effects(rows, min_P_Pa=0.0, states=CLAIM_STATES):
+def setting_effects(rows, min_P_Pa=0.0, states=CLAIM_STATES, fitted=None):
     """LOCI_CLAIM rows of the contact-law and size effects: under each measure, Δb = b(a) − b(b)
     of one of ``states`` at another model (N) and at the reference one (:data:`SETTING_EFFECTS`),
-    all else equal; ``state_a``/``state_b`` name the state and the setting (``aniso-dense, linear``)."""
+    all else equal; ``state_a``/``state_b`` name the state and the setting (``aniso-dense, linear``);
+    ``fitted`` as :func:`claim`'s."""
     out = []
-    for measure in MEASURES:
-        got = measure_loci(rows, measure, min_P_Pa)
+    for measure, got in (fitted if fitted is not None else fit_measures(rows, min_P_Pa)).items():
         cur = [c for c in (got[2] if got else []) if (c["packing"], c["compaction_end"]) in states and not c["packing_id"]]
         for name, key, ref in SETTING_EFFECTS:
             others = [k for k in ("packing", "compaction_end") + CLAIM_KEYS if k != key]
@@ -424,7 +433,8 @@ def main(argv=None):
         if not (np.isfinite(v) and v >= 0):
             ap.error(f"--min-P-kPa={v:g}: allowed a pressure >= 0 kPa")
     runs = _runs_rows(a.loci)
-    rows = [r for v in a.min_P_kPa for r in summarise(runs, v * 1e3)]
+    fitted = {v: fit_measures(runs, v * 1e3) for v in a.min_P_kPa}
+    rows = [r for v in a.min_P_kPa for r in summarise(runs, v * 1e3, fitted[v])]
     if not rows:
         print(f"loci_measures: no usable run in {a.loci}_runs.csv", file=sys.stderr)
         return 1
@@ -439,8 +449,8 @@ def main(argv=None):
     print("the curvature against ε over the seeds' own loci (packings pooled, then each apart):")
     print(format_trend(trend))
     claims = [dict(r, comparison=name) for name, states in COMPARISONS.items() for v in a.min_P_kPa
-              for r in claim(runs, v * 1e3, states)]
-    claims += [r for v in a.min_P_kPa for r in setting_effects(runs, v * 1e3)]
+              for r in claim(runs, v * 1e3, states, fitted[v])]
+    claims += [r for v in a.min_P_kPa for r in setting_effects(runs, v * 1e3, fitted=fitted[v])]
     cpath = (a.out or a.loci + "_measures.csv").replace(".csv", "_claim.csv")
     loci_io.write_csv_table(loci.table_columns(claims, TBL.LOCI_CLAIM), TBL.LOCI_CLAIM, cpath)
     print("the paper's claim (the anisotropic dense locus against the isotropic dense one) and the other "
