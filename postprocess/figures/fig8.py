@@ -362,12 +362,18 @@ def load_tables(folder):
     return loci_io.read_csv(stem)
 
 
-def main(argv=None):
-    ap = parser("python -m postprocess.figures.fig8", __doc__.splitlines()[0], "fig8")
+def loci_main(name, doc, build, argv=None):
+    """The command line of a figure drawn from the loci tables: ``--loci`` (the HDF5 table) or
+    ``--tables`` (a folder of ``loci_*.csv``), ``--out``; ``build(tables) -> fig``."""
+    ap = parser(f"python -m postprocess.figures.{name}", doc.splitlines()[0], name)
     ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
     ap.add_argument("--tables", help=f"draw from TABLES/{TABLE_STEM}_*.csv instead (make figures)")
     ns = ap.parse_args(argv)
-    return run_main("fig8", lambda ns: make_figure(load_tables(ns.tables) if ns.tables else load(ns.loci)), ns)
+    return run_main(name, lambda ns: build(load_tables(ns.tables) if ns.tables else load(ns.loci)), ns)
+
+
+def main(argv=None):
+    return loci_main("fig8", __doc__, make_figure, argv)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ import numpy as np
 
 from postprocess import loci_measures as LM
 from postprocess.figures import fig8, fig_corners, style
-from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
+from postprocess.figures.cli import MissingInput
 
 #: the pressures a locus needs to be set beside another (a power law with a residual)
 MIN_POINTS = 3
@@ -110,12 +110,7 @@ CAPTION = (r"$q/p$ at the elastic limit of the dense pair (squares anisotropic, 
 
 
 def main(argv=None):
-    ap = parser("python -m postprocess.figures.fig_checks", __doc__.splitlines()[0], "fig_checks")
-    ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
-    ap.add_argument("--tables", help=f"draw from TABLES/{fig8.TABLE_STEM}_*.csv instead (make figures)")
-    ns = ap.parse_args(argv)
-    return run_main("fig_checks", lambda ns: make_figure(fig8.load_tables(ns.tables) if ns.tables
-                                                         else fig8.load(ns.loci)), ns)
+    return fig8.loci_main("fig_checks", __doc__, make_figure, argv)
 
 
 if __name__ == "__main__":

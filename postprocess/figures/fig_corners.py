@@ -27,7 +27,7 @@ import numpy as np
 
 from postprocess import loci_measures as LM
 from postprocess.figures import fig8, style
-from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
+from postprocess.figures.cli import MissingInput
 
 #: the corner states in the order of docs/preparations.md, and the paper's pair
 CORNERS = ("aniso-loose", "aniso-dense", "iso-loose", "iso-dense")
@@ -168,12 +168,7 @@ CAPTION = (r"Points: seed means with 95 % intervals. (a) the paper's Fig. 8: $q$
 
 
 def main(argv=None):
-    ap = parser("python -m postprocess.figures.fig_corners", __doc__.splitlines()[0], "fig_corners")
-    ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
-    ap.add_argument("--tables", help=f"draw from TABLES/{fig8.TABLE_STEM}_*.csv instead (make figures)")
-    ns = ap.parse_args(argv)
-    return run_main("fig_corners", lambda ns: make_figure(fig8.load_tables(ns.tables) if ns.tables
-                                                          else fig8.load(ns.loci)), ns)
+    return fig8.loci_main("fig_corners", __doc__, make_figure, argv)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from scipy import stats
 from postprocess import dem_vs_emt
 from postprocess import loci_measures as LM
 from postprocess.figures import fig8, style
-from postprocess.figures.cli import LOCI_FILE, MissingInput, parser, run_main
+from postprocess.figures.cli import MissingInput
 
 #: the measure of the figure: the paper's elastic limit
 MEASURE = "elastic"
@@ -152,12 +152,7 @@ CAPTION = (r"(a) $b$ of each seed's own elastic-limit locus $q = q_\mathrm{ref}(
 
 
 def main(argv=None):
-    ap = parser("python -m postprocess.figures.fig_fabric", __doc__.splitlines()[0], "fig_fabric")
-    ap.add_argument("--loci", default=LOCI_FILE, help=f"loci table (default {LOCI_FILE})")
-    ap.add_argument("--tables", help=f"draw from TABLES/{fig8.TABLE_STEM}_*.csv instead (make figures)")
-    ns = ap.parse_args(argv)
-    return run_main("fig_fabric", lambda ns: make_figure(fig8.load_tables(ns.tables) if ns.tables
-                                                         else fig8.load(ns.loci)), ns)
+    return fig8.loci_main("fig_fabric", __doc__, make_figure, argv)
 
 
 if __name__ == "__main__":
