@@ -25,32 +25,21 @@ from postprocess import loci, loci_io
 from postprocess import loci_measures as LM
 from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import Product
-from postprocess.runs import fine_records
-from postprocess.yieldpoint import elastic as EL
-from postprocess.yieldpoint.results import PlateauNotReached
+from postprocess.runs import elastic_summary, fine_records
 
 #: the levels measured by default: a factor of about 3 either side of the default
 LEVELS = (3e-5, 1e-4, 3e-4)
 
 
-def limits(path, levels, n_boot=200):
-    """``{level: elastic-limit /summary entries}`` of the product at ``path``, or None without fine records."""
+def limits(path, levels):
+    """``{level: (elastic-limit /summary entries, rms p deviation)}`` of the product at ``path``,
+    measured again on its fine records (:func:`postprocess.runs.elastic_summary`), or None without
+    fine records."""
     with Product(path) as pr:
         fine, summary = fine_records(pr), dict(pr.summary)
     if fine is None or np.any(np.isfinite(fine["sliding_interior"])):
         return None                      # a crystal's limit is its first sliding, no level
-    k = EL.product_rows(fine["eps_q"], fine["dissipation"])
-    out = {}
-    for level in levels:
-        try:
-            yp, why = EL.elastic_limit(fine["eps_q"][k], fine["q"][k], fine["p"][k], level=level,
-                                       dissipation=fine["dissipation"][k], volume=fine["volume"][k],
-                                       time=fine["time"][k], creep_rate=EL.summary_creep_rate(summary),
-                                       n_boot=n_boot), None
-        except (PlateauNotReached, ValueError) as e:
-            yp, why = None, str(e)
-        out[level] = (EL.summary_entries(yp, why), float(summary.get("p_dev_rms", 0.0)))
-    return out
+    return {level: (elastic_summary(fine, summary, level), float(summary.get("p_dev_rms", 0.0))) for level in levels}
 
 
 def level_rows(runs, levels, log=print):
@@ -68,9 +57,7 @@ def level_rows(runs, levels, log=print):
             log(f"elastic_level: {r['path']}: left out ({e})")
             continue
         for level, (entries, rms) in (got or {}).items():
-            blank = {k: np.nan for k in ("eps_q_elastic", "p_elastic_Pa", "p_elastic_err_Pa", "q_elastic_Pa",
-                                         "q_elastic_err_Pa")}     # not reached at this level: no point
-            out[level].append({**r, **blank, **loci.elastic_columns(entries, rms)})
+            out[level].append({**r, **loci.elastic_columns(entries, rms)})
     return out
 
 

@@ -184,9 +184,10 @@ def mark_duplicates(rows, inputs, log=None):
 def elastic_columns(s, p_dev_rms=0.0):
     """The runs table's elastic-limit columns from the elastic limit's ``/summary`` entries ``s``
     (:func:`postprocess.runs.elastic_summary`; NaN if there is none); the p error is the shear's
-    rms p deviation."""
+    rms p deviation; every column but the method NaN if there is no limit."""
     if not np.isfinite(float(s.get("elastic_limit_q_over_p", np.nan))):
-        return {"elastic_method": str(s.get("elastic_limit_method", ""))}
+        return {"elastic_method": str(s.get("elastic_limit_method", "")), "eps_q_elastic": np.nan,
+                "p_elastic_Pa": np.nan, "p_elastic_err_Pa": np.nan, "q_elastic_Pa": np.nan, "q_elastic_err_Pa": np.nan}
     p, r = float(s["elastic_limit_p"]), float(s["elastic_limit_q_over_p"])
     return {"elastic_method": str(s["elastic_limit_method"]), "eps_q_elastic": float(s["elastic_limit_eps_q"]),
             "p_elastic_Pa": p, "p_elastic_err_Pa": p * float(p_dev_rms), "q_elastic_Pa": r * p,

@@ -291,16 +291,17 @@ def select(curves, packing=None, P=None, rtol=1e-6):
     return out
 
 
-def elastic_summary(fine, summary):
+def elastic_summary(fine, summary, level=None):
     """The elastic limit's ``/summary`` entries of a product, measured again on its fine records
     ``fine`` (:func:`fine_records`) with the current measure
     (:func:`postprocess.yieldpoint.elastic.product_limit`, the confined creep from the product's
     hold), so that a product made before the measure changed is read as a new one would be; a
-    product without fine records keeps the entries its stage wrote (``summary``)."""
+    product without fine records keeps the entries its stage wrote (``summary``). ``level``: the
+    measure's level W* (default 1e-4)."""
     if fine is None:
         return summary
     try:
-        yp, why = EL.product_limit(**fine, creep_rate=EL.summary_creep_rate(summary)), None
+        yp, why = EL.product_limit(**fine, creep_rate=EL.summary_creep_rate(summary), level=level), None
     except (PlateauNotReached, ValueError) as e:
         yp, why = None, str(e)
     return EL.summary_entries(yp, why)

@@ -436,7 +436,8 @@ SUMMARY_KEYS = ("elastic_limit_q_over_p", "elastic_limit_q_over_p_stderr", "elas
                 "elastic_limit_p", "elastic_limit_q")
 
 
-def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None, n_boot=200, creep_rate=0.0):
+def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None, n_boot=200, creep_rate=0.0,
+                  level=None):
     """The elastic limit a triaxial product reports from its fine records.
 
     The first sliding of the interior contacts (:func:`first_sliding`) where the product
@@ -455,6 +456,8 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
         Surrogate records of the bootstrap.
     creep_rate : float
         The confined state's creep [1/s] (:func:`elastic_limit`; the stage's hold measures it).
+    level : float, optional
+        The default measure's level W* (:func:`elastic_limit`; default 1e-4).
 
     Returns
     -------
@@ -470,8 +473,8 @@ def product_limit(eps_q, q, p, time, dissipation, volume, sliding_interior=None,
     if np.any(np.isfinite(si)):
         return first_sliding(x, q, p, si)
     k = product_rows(x, D)
-    return elastic_limit(x[k], q[k], p[k], dissipation=D[k], volume=V[k], time=t[k], creep_rate=creep_rate,
-                         n_boot=n_boot)
+    return elastic_limit(x[k], q[k], p[k], level=level, dissipation=D[k], volume=V[k], time=t[k],
+                         creep_rate=creep_rate, n_boot=n_boot)
 
 
 def hold_creep_rate(share, t_ref, level=DEFAULT_LEVEL["dissipation"]):
