@@ -386,8 +386,7 @@ ELASTIC_LEVEL = (
     Column("level", "1", "f", "the level W* the excess frictional dissipation over p V reaches (default 1e-4)"),
     Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...)"),
     Column("name", "1", "s", "the state's PREPARATION= name, or state_a − state_b"),
-    Column("model", "1", "s", "contact law"),
-    Column("N", "1", "i", "particles"),
+) + tuple(next(c for c in _SWEEP if c.name == k) for k in ("model", "N")) + (
     Column("n_points", "1", "i", "pressures of the locus (of state a for a comparison)"),
     Column("b", "1", "f", "exponent of q = q_ref (p/p_ref)^b, or Δb = b_a − b_b"),
     Column("b_lo", "1", "f", "lower end of its 95 % interval"),
