@@ -38,8 +38,8 @@ MEASURE_NAME = {"elastic": "elastic limit", "peak": "peak (strength)"}
 
 
 def corner_groups(points):
-    """``(setting, {corner: (key, row indices)})`` of a points table: the corner states at the
-    setting (law, N, I, ... beyond the state) with the most corner points.
+    """``{corner: (key, row indices)}`` of a points table: the corner states at the setting (law,
+    N, I, ... beyond the state) with the most corner points.
 
     Raises
     ------
@@ -54,7 +54,7 @@ def corner_groups(points):
     if not by:
         raise MissingInput("the loci tables hold no corner state (aniso-loose, aniso-dense, iso-loose, iso-dense)")
     setting = max(by, key=lambda s: (len(by[s]), sum(len(v[1]) for v in by[s].values())))
-    return setting, dict(sorted(by[setting].items(), key=lambda kv: CORNERS.index(kv[0])))
+    return dict(sorted(by[setting].items(), key=lambda kv: CORNERS.index(kv[0])))
 
 
 def corner_style(name):
@@ -74,13 +74,12 @@ def state_text(pts, idx):
 
 
 def measured(tables, measure):
-    """``(points, curvature, setting, corners)`` of one measure, or None if no run has it."""
+    """``(points, curvature, corners)`` of one measure, or None if no run has it."""
     got = fig8.measure_tables(tables, measure)
     if got is None:
         return None
     pts, _, cur = got
-    setting, corners = corner_groups(pts)
-    return pts, cur, setting, corners
+    return pts, cur, corner_groups(pts)
 
 
 def _draw(ax, pts, cur, key, idx, name, pp, gids, ratio=False):
@@ -102,7 +101,7 @@ def _draw(ax, pts, cur, key, idx, name, pp, gids, ratio=False):
 
 def _pair_panel(ax, data, pp):
     """(a): q against p of the dense pair at the elastic limit, the paper's Fig. 8."""
-    pts, cur, _, corners = data
+    pts, cur, corners = data
     handles, labels = [], []
     for name in DENSE_PAIR:
         if name in corners:
@@ -119,7 +118,7 @@ def _pair_panel(ax, data, pp):
 
 def _ratio_panel(ax, data, measure, pp):
     """(b), (c): q/p against p of the four corners under ``measure``."""
-    pts, cur, _, corners = data
+    pts, cur, corners = data
     handles, labels = [], []
     for name, (key, idx) in corners.items():
         h, b = _draw(ax, pts, cur, key, idx, name, pp, (f"qp_{measure}", f"qp_fit_{measure}"), ratio=True)
@@ -140,7 +139,7 @@ def make_figure(tables):
     data = {m: d for m in PANEL_MEASURES for d in [measured(tables, m)] if d is not None}
     if "elastic" not in data:
         raise MissingInput("the runs table has no elastic limit (products made before the fine records)")
-    pts, _, setting, corners = data["elastic"]
+    pts, _, corners = data["elastic"]
     pmax = 1.05 * max(float(np.nanmax(d[0]["p_Pa"])) for d in data.values())
     pp = np.geomspace(pmax / 60.0, pmax, 120)
     fig, axes = style.stacked((1.7,) + (1.25,) * len(data), (0.95,) + (0.75,) * (len(data) - 1))

@@ -73,7 +73,7 @@ def state_means(seeds):
 
 
 def _b_panel(ax, seeds, trend):
-    """(a): b against ε, seed loci, state means, the trend and the EMT's b = 1."""
+    """(a): b against ε, seed loci, state means, the trend and the EMT's b = 1; returns the means."""
     e = np.array([s[1] for s in seeds])
     b = np.array([s[2] for s in seeds])
     (sl,) = ax.plot(e, b, "s", ms=2.2, mfc="white", color="0.45", ls="none", gid="seed_b", zorder=2)
@@ -92,6 +92,7 @@ def _b_panel(ax, seeds, trend):
     style.label_points(ax, m[:, 0], m[:, 2], list(means), fontsize=5.5)
     ax.set_ylabel(r"$b$ of $q \propto p^b$, elastic limit")
     style.place_legend(ax, handles, labels, fontsize=5.5, inside=())
+    return means
 
 
 def _ratio_panel(ax, rows):
@@ -130,11 +131,11 @@ def make_figure(tables):
     seeds, trend, rows = series_data(tables)
     fig, axes = style.stacked((1.6, 1.4), (0.8,), sharex=True)
     axes[1].set_xlabel(style.FABRIC_EPS_LABEL)
-    _b_panel(axes[0], seeds, trend)
+    means = _b_panel(axes[0], seeds, trend)
     _ratio_panel(axes[1], rows)
     r0 = rows[0]
     axes[0].set_title(f"fabric series, N = {r0['N']}, {fig8.CONTACT_LAWS.get(str(r0['model']), r0['model'])}\n"
-                      f"{len(state_means(seeds))} states, {len(seeds)} seed loci", fontsize=6)
+                      f"{len(means)} states, {len(seeds)} seed loci", fontsize=6)
     for ax, letter in zip(axes, "ab"):
         ax.set_title(f"({letter})", loc="left", fontsize=7, pad=2)
     style.add_note(fig, CAPTION)
