@@ -122,6 +122,13 @@ def test_compress_config_resolves_the_route_and_its_knobs():
         CompressConfig("s.h5", "c.h5", preparation="fast").validate()
 
 
+def test_the_isotropization_friction_is_the_materials_unless_set_and_in_its_range():
+    assert CompressConfig("s.h5", "c.h5", preparation="aniso-dense").validate().iso_mu is None
+    assert CompressConfig("s.h5", "c.h5", preparation="aniso-dense", iso_mu=0.5).validate().iso_mu == 0.5
+    with pytest.raises(ParameterError, match=r"iso_mu=1.5 .*allowed range 0 ≤ iso_mu ≤ 1"):
+        CompressConfig("s.h5", "c.h5", preparation="aniso-dense", iso_mu=1.5).validate()
+
+
 def test_compress_command_line_refuses_a_bad_preparation_without_yade(tmp_path):
     code = ("import sys; from yade_scripts.stages.compress.cli import main\n"
             "rc = main(['--settled', 'x.h5', '--out', sys.argv[1], '--preparation', 'fast'])\n"

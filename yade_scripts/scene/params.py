@@ -64,6 +64,8 @@ RANGES = {
     "strain_p_cap": (1.0e4, 1.0e7, "Pa", "mean wall stress at which the strain route's densification rate has "
                      "fallen to its floor (rate × max(floor, 1 − p/p_cap))"),
     "strain_throttle_min": (0.01, 1.0, "1", "floor of the strain route's rate throttle (1: no throttle)"),
+    "iso_mu": (0.0, 1.0, "1", "friction coefficient while the strain route's isotropization unloads the "
+               "deviator; the hold after it restores the material's μ"),
     "iso_steps": (100, 1_000_000, "1", "steps of the geometric ramp of the wall goals to p_handover after the "
                   "strain route's densification; fewer than 100 is an impact"),
     "ramp_steps_per_decade": (100, 1_000_000, "steps", "the consolidation ramp's steps per decade of pressure: "

@@ -60,6 +60,8 @@ def add_arguments(ap):
                     help="strain route: the floor of the rate's scale")
     ap.add_argument("--iso-steps", type=int, default=CompressConfig.iso_steps,
                     help="strain route: steps of the geometric ramp of the goals to p_handover")
+    ap.add_argument("--iso-mu", type=float, default=None,
+                    help="strain route: friction during that ramp (default the material's; restored after)")
     ap.add_argument("--loose-phi-bulk", type=float, default=CompressConfig.loose_phi_bulk,
                     help="loose route: bulk solid fraction of the dilated packing")
     ap.add_argument("--loose-stir-steps", type=int, default=CompressConfig.loose_stir_steps,
@@ -82,7 +84,7 @@ def config(a):
                           load_steps=a.load_steps, fade_steps=a.fade_steps, wall_speed=a.wall_speed,
                           phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
                           strain_inertial_number=a.strain_I, strain_p_cap=units.from_kPa(a.strain_p_cap_kPa),
-                          strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps,
+                          strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps, iso_mu=a.iso_mu,
                           loose_phi_bulk=a.loose_phi_bulk, loose_stir_steps=a.loose_stir_steps,
                           loose_stir_speed=a.loose_stir_speed).validate()
 

@@ -73,6 +73,9 @@ class CompressConfig:
         The rate is scaled by max(strain_throttle_min, 1 − p/strain_p_cap) [Pa, 1].
     iso_steps : int
         Steps of the geometric ramp of the goals to ``p_handover`` after the densification.
+    iso_mu : float or None
+        Friction coefficient during that ramp; None: the material's μ. The hold after it
+        (``rehold``) restores the material's μ in either case.
     loose_phi_bulk : float
         Bulk solid fraction the loose route dilates the packing to before its compaction.
     loose_stir_steps, loose_stir_speed, loose_stir_seed : int, float, int
@@ -134,6 +137,7 @@ class CompressConfig:
     #: steps between two measurements of φ_bulk while straining (the stop test)
     strain_check_steps: int = 100
     iso_steps: int = 3000
+    iso_mu: float = None
     loose_phi_bulk: float = 0.55
     loose_stir_steps: int = 20000
     loose_stir_speed: float = 2.0
@@ -174,7 +178,7 @@ class CompressConfig:
             PRM.validate_strain_ratio(self.strain_ratio)
             PRM.validate_knobs(strain_mu=self.strain_mu, strain_inertial_number=self.strain_inertial_number,
                                strain_p_cap=self.strain_p_cap, strain_throttle_min=self.strain_throttle_min,
-                               iso_steps=self.iso_steps)
+                               iso_steps=self.iso_steps, iso_mu=self.iso_mu)
         if self.route == "loose":
             PRM.validate_knobs(loose_phi_bulk=self.loose_phi_bulk, loose_stir_steps=self.loose_stir_steps or None,
                                loose_stir_speed=self.loose_stir_speed)

@@ -128,6 +128,8 @@ class CompressStage(Stage):
                            strain_inertial_number=cfg.strain_inertial_number, strain_p_cap=cfg.strain_p_cap,
                            strain_throttle_min=cfg.strain_throttle_min, strain_check_steps=cfg.strain_check_steps,
                            iso_steps=cfg.iso_steps)
+                if cfg.iso_mu is not None:      # unset: the material's μ, as before the knob
+                    prm.update(iso_mu=cfg.iso_mu)
         prm.update(input_parameters(cfg.settled, extra=("phi_packing",)))
         return prm
 

@@ -14,7 +14,7 @@ pressure. The walls stop when the bulk solid fraction (measured every ``strain_c
 reaches ``phi_bulk_target``. At high density the fabric follows the stress (ε ≈ 0.25 q/p), so
 r sets ε: docs/preparations.md.
 
-*isotropize* — μ restored, the six walls stress-controlled, the lateral and vertical goals
+*isotropize* — μ restored (or ``iso_mu``), the six walls stress-controlled, the lateral and vertical goals
 going geometrically from the wall stresses to ``p_handover`` over ``iso_steps``; the deviator
 never changes sign on the way (the goal of the trailing axis is capped by the leading axis's
 stress): the fabric is lost on any path where the other stress leads (docs/compress.md).
@@ -107,8 +107,8 @@ class Isotropize(StagePhase):
 
     def setup(self):
         st, m = self.st, self.st.meta
-        st.mu_now = m["mu"]
-        models.set_friction(m["mu"])
+        st.mu_now = m["mu"] if self.cfg.iso_mu is None else self.cfg.iso_mu
+        models.set_friction(st.mu_now)
         self.start = m.setdefault("iso_start", int(self.O.iter))
         if "iso_from" not in m:
             s = np.maximum(-np.diag(st.walls.stress(self.O)), MIN_GOAL)
