@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from postprocess.contract import conventions as C
 from postprocess.contract.h5md import Product
 from yade_scripts.scene.params import ParameterError
 
@@ -159,10 +160,11 @@ def test_kill_and_resume_give_the_same_record(lab, compressed, triax):
         np.testing.assert_array_equal(sa[ia], sb[keep])
         np.testing.assert_array_equal(va[ia], vb[keep])  # same records up to the checkpoint
         P = a.parameters["P"]
-        # after it: the checkpoint does not hold TSC's servo memory; stays within 0.5 % of P
-        common = np.intersect1d(sa, sb)
-        d = np.abs(va[np.searchsorted(sa, common)] - vb[np.searchsorted(sb, common)]).max()
-        assert d < 0.005 * P
+        # after it: the checkpoint does not hold TSC's servo memory, yet the servo holds p within
+        # 0.5 % of P. (Not the whole stress against the uninterrupted run's: the two realisations
+        # wander apart in q, the more the earlier the kill, which a slower host makes earlier.)
+        p_after = C.mean_pressure(vb[~keep])
+        assert p_after.size > 0 and np.abs(p_after - P).max() < 0.005 * P, np.abs(p_after - P).max() / P
         # a resumed run is another realisation of the same test (after O.load the collider
         # visits the contacts in another order and the trajectory wanders off): its yield
         # point agrees within 3 combined standard errors, and the product says it resumed
