@@ -211,7 +211,8 @@ FINE_NEEDED = ("fine_strain", "fine_stress", "fine_friction_dissipation")
 
 def fine_records(run):
     """The shear's fine records of an open product ``run``, as the elastic limit reads them
-    (:func:`postprocess.yieldpoint.elastic.product_limit`'s arguments), or None if it has none.
+    (:func:`postprocess.yieldpoint.elastic.fine_curves` of its series, the conversion the running
+    shear makes too), or None if it has none.
 
     Returns
     -------
@@ -224,13 +225,9 @@ def fine_records(run):
     if not all(run.has(n) for n in FINE_NEEDED) or not run.has("box_size"):
         return None
     _, t, strain = run.series("fine_strain")
-    sig, D = run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2]
-    L0 = np.asarray(run.series("box_size")[2][0], float)
-    si = run.series("fine_sliding_interior")[2] if run.has("fine_sliding_interior") else np.full(len(t), np.nan)
-    return {"eps_q": C.deviatoric_strain(strain), "q": C.deviator_q(sig), "p": C.mean_pressure(sig),
-            "time": np.asarray(t, float), "dissipation": np.asarray(D, float),
-            "volume": np.prod(L0 * np.exp(np.asarray(strain, float)), axis=-1),
-            "sliding_interior": np.asarray(si, float)}
+    si = run.series("fine_sliding_interior")[2] if run.has("fine_sliding_interior") else None
+    return EL.fine_curves(strain, run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2],
+                          run.series("box_size")[2][0], t, si)
 
 
 def find_triaxial(root=RUNS_DIR, pattern=TRIAXIAL_GLOB):

@@ -9,10 +9,10 @@ from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint.synthetic import elastic_limit_record
 from yade_scripts.stages import states
 from yade_scripts.stages.triaxial import stage as triaxial_stage
-from yade_scripts.stages.triaxial.fine_records import CURVES, LiveLimit
+from yade_scripts.stages.triaxial.fine_records import LiveLimit
 
 RATE = 0.1       # strain rate of the synthetic record's clock [1/s]
-ARGS = ("eq", "q", "p", "t", "D", "V", "si")
+ARGS = elastic.CURVES
 
 
 def record(seed=1):
@@ -20,19 +20,19 @@ def record(seed=1):
     r = elastic_limit_record(seed=seed, n=320, eps_max=5e-3, noise_q=1e-3, noise_p=3e-4, noise_s=3e-3,
                              noise_w=3e-7, phi=0.3, G0_over_p=300.0, q_over_p_yield=0.05)
     n = r.eps_q.size
-    return {"eq": r.eps_q, "q": r.q, "p": r.p, "qT": r.q, "t": r.eps_q / RATE, "D": r.dissipation,
-            "V": np.full(n, r.volume), "s": r.sliding, "si": np.full(n, np.nan)}
+    return {"eps_q": r.eps_q, "q": r.q, "p": r.p, "time": r.eps_q / RATE, "dissipation": r.dissipation,
+            "volume": np.full(n, r.volume), "sliding_interior": np.full(n, np.nan)}
 
 
 def feed(full, live, record_every=20):
     """Feed ``full`` fine record by fine record, a full record (:meth:`LiveLimit.update`) every
     ``record_every``, the last one after the counting ended; return {fine records: ε_q found}
     and the fine record count of the first measure."""
-    c = {k: [] for k in CURVES}
+    c = {k: [] for k in ARGS}
     found, first = {}, None
-    n = full["eq"].size
+    n = full["eps_q"].size
     for i in range(n):
-        for k in CURVES:
+        for k in ARGS:
             c[k].append(full[k][i])
         if i % record_every == 0 or i == n - 1:
             got = live.update(c, i < n - 1)
@@ -58,7 +58,7 @@ def test_it_measures_only_once_the_raw_indicator_has_passed():
     full = record()
     live = LiveLimit()
     found, first = feed(full, live, record_every=1)
-    n = full["eq"].size
+    n = full["eps_q"].size
     gate = next(i for i in range(1, n + 1) if elastic.product_passed(*(full[k][:i] for k in ARGS)))
     assert first == gate and live.measures == n - gate + 1          # none before the gate, then at each
     # what it found at each record is the measure on the records so far
@@ -68,11 +68,11 @@ def test_it_measures_only_once_the_raw_indicator_has_passed():
 
 def test_the_first_sliding_is_final_once_seen():
     full = record()
-    full["si"] = np.where(full["eq"] > 1e-3, 0.5, 0.0)
+    full["sliding_interior"] = np.where(full["eps_q"] > 1e-3, 0.5, 0.0)
     live = LiveLimit()
     found, _ = feed(full, live)
     assert live.frozen and len(found) == 1
-    assert list(found.values()) == [elastic.first_sliding(full["eq"], full["q"], full["p"], full["si"]).strain]
+    assert list(found.values()) == [elastic.first_sliding(full["eps_q"], full["q"], full["p"], full["sliding_interior"]).strain]
 
 
 def bare_stage(meta):

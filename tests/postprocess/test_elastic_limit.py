@@ -196,3 +196,21 @@ def test_first_sliding_brackets_the_jump_of_the_interior_sliding():
 def test_stress_ratio_is_the_inverse_of_the_peaks_q_over_p():
     from postprocess.yieldpoint import peak as PK
     assert float(EL.stress_ratio(PK.q_over_p_of_ratio(1.51795))) == pytest.approx(1.51795, rel=1e-12)
+
+
+def test_the_fine_curves_are_the_papers_q_and_p_of_the_records():
+    """One conversion of the fine records for the running shear and the product: a uniaxial
+    shortening along z under a lateral stress of 100 kPa and an axial one of 160 kPa
+    (tension-positive) gives ε_q = (2/3)·1e-3, q = (σ_xx − σ_zz)/2 = 30 kPa, p = 120 kPa and
+    the box's volume strained by exp(tr ε)."""
+    strain = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1e-3]])
+    stress = np.array([np.diag([-1e5, -1e5, -1e5]), np.diag([-1e5, -1e5, -1.6e5])])
+    box0 = np.array([2e-3, 3e-3, 4e-3])
+    c = EL.fine_curves(strain, stress, [0.0, 1e-9], box0, [0.0, 1.0])
+    assert tuple(c) == EL.CURVES
+    assert np.allclose(c["eps_q"], [0.0, 2e-3 / 3], rtol=0, atol=1e-15)
+    assert np.allclose(c["q"], [0.0, 3e4]) and np.allclose(c["p"], [1e5, 1.2e5])
+    assert np.allclose(c["volume"], 24e-9 * np.exp([0.0, -1e-3]), rtol=1e-12)
+    assert np.isnan(c["sliding_interior"]).all()
+    assert np.array_equal(EL.fine_curves(strain, stress, [0, 0], box0, [0, 1], [0.0, 0.25])["sliding_interior"],
+                          [0.0, 0.25])

@@ -17,7 +17,6 @@ import time
 
 import numpy as np
 
-from postprocess.contract import conventions as C
 from postprocess.contract import schema
 from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint.results import PlateauNotReached
@@ -25,8 +24,9 @@ from yade_scripts.scene.fine import FINE_SERIES, FineProbe, energy_on, friction_
 from yade_scripts.stages.triaxial import creep
 from yade_scripts.stages.triaxial.schedule import next_fine_strain
 
-#: the in-memory curves: name -> the fine series it comes from
-CURVES = ("eq", "q", "p", "qT", "t", "D", "V", "s", "si")
+#: the fine series kept in memory, from which the elastic limit's curves are converted
+#: (:func:`postprocess.yieldpoint.elastic.fine_curves`, as for a product read afterwards)
+KEPT = ("fine_strain", "fine_stress", "fine_friction_dissipation", "fine_sliding_interior", "time")
 
 
 class LiveLimit:
@@ -55,7 +55,7 @@ class LiveLimit:
         Parameters
         ----------
         curves : dict
-            The fine records' curves (:data:`CURVES`: lists or arrays).
+            The fine records' curves (:data:`postprocess.yieldpoint.elastic.CURVES`: arrays).
         counting : bool
             The dissipation is still counted (False: the records the measure reads are final).
         creep_rate : float
@@ -69,24 +69,23 @@ class LiveLimit:
         if self.frozen:
             return None
         t0 = time.perf_counter()
-        c = {k: np.asarray(curves[k], float) for k in ("eq", "q", "p", "t", "D", "V", "si")}
+        c = [np.asarray(curves[k], float) for k in elastic.CURVES]
         if not self.passed:
-            self.passed = elastic.product_passed(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"],
-                                                 creep_rate=creep_rate)
+            self.passed = elastic.product_passed(*c, creep_rate=creep_rate)
         found = None
         if self.passed or not counting:
             found = self.measure(c, creep_rate)
             # the first sliding is the first interior record that slides: later records leave it
-            self.frozen = not counting or (self.passed and bool(np.any(np.isfinite(c["si"]))))
+            self.frozen = not counting or (self.passed and bool(np.any(np.isfinite(c[-1]))))
         self.seconds += time.perf_counter() - t0
         return found
 
     def measure(self, c, creep_rate=0.0):
-        """The limit's ε_q on the curves ``c`` (arrays), or None if not found yet."""
+        """The limit's ε_q on the curves ``c`` (arrays in :data:`~postprocess.yieldpoint.elastic.CURVES`
+        order), or None if not found yet."""
         self.measures += 1
         try:
-            yp = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"], n_boot=0,
-                                       creep_rate=creep_rate)
+            yp = elastic.product_limit(*c, n_boot=0, creep_rate=creep_rate)
         except (PlateauNotReached, ValueError):
             yp = None
         self.eps_q = None if yp is None else yp.strain
@@ -99,7 +98,7 @@ class FineRecords:
     def __init__(self, st):
         self.st, self.cfg, self.O = st, st.cfg, st.O
         self.probe = FineProbe(st.O, st.walls, st.spheres, st.cfg.interior_depth)
-        self.curves = {k: [] for k in CURVES}
+        self.kept = {k: [] for k in KEPT}
         self.seconds, self.n = 0.0, 0
         self.energy = st.meta.get("fine_energy", True)
         self.next = None
@@ -125,7 +124,8 @@ class FineRecords:
             times = w.f[schema.series_path("observables", "fine_strain")]["time"][()]
             for k in range(len(steps)):
                 self.add({n: got[n][1][k] for n in FINE_SERIES if got[n] is not None}, float(times[k]))
-        last_eq = self.curves["eq"][-1] if self.curves["eq"] else 0.0
+        c = self.curves()
+        last_eq = float(c["eps_q"][-1]) if len(c["eps_q"]) else 0.0
         if self.cfg.fine_ratio:
             self.next = next_fine_strain(last_eq, self.cfg.record_strain, self.cfg.fine_ratio, self.cfg.fine_from)
         if self.energy and last_eq < self.cfg.energy_to:
@@ -133,7 +133,7 @@ class FineRecords:
         # YADE's dissipation counter starts again near 0 in a reloaded scene (and a checkpoint saved
         # before the shear's start has no zero): the zero is set so that D goes on from the last
         # fine record (the dissipation between that record and the checkpoint is lost)
-        last = self.curves["D"][-1] if self.curves["D"] else 0.0
+        last = float(c["dissipation"][-1]) if len(c["dissipation"]) else 0.0
         m["fine_d0"] = friction_dissipation(self.O) - (last if np.isfinite(last) else 0.0)
 
     def maybe(self, faces, eq):
@@ -149,7 +149,7 @@ class FineRecords:
     def at_record(self):
         """At a full record, before the stage keeps its states: the elastic limit on every fine
         record so far (:class:`LiveLimit`), handed to the stage if found."""
-        eps_q = self.live.update(self.curves, self.energy, creep.rate(self.st.meta))
+        eps_q = self.live.update(self.curves(), self.energy, creep.rate(self.st.meta))
         if eps_q is not None:
             self.st.follow_limit(eps_q)
 
@@ -166,28 +166,27 @@ class FineRecords:
         self.next = next_fine_strain(eq, self.cfg.record_strain, self.cfg.fine_ratio, self.cfg.fine_from)
 
     def add(self, obs, t):
-        """Append one fine record's values to the curves."""
-        sig, c = obs["fine_stress"], self.curves
-        c["eq"].append(float(C.deviatoric_strain(obs["fine_strain"])))
-        c["q"].append(float(C.deviator_q(sig)))
-        c["p"].append(float(C.mean_pressure(sig)))
-        c["qT"].append(float(C.deviator_q(obs["fine_stress_tangential"])))
-        c["t"].append(t)
-        c["D"].append(float(obs["fine_friction_dissipation"]))
-        c["V"].append(float(np.prod(self.st.L0 * np.exp(obs["fine_strain"]))))
-        c["s"].append(float(obs["fine_sliding_fraction"]))
-        c["si"].append(float(obs.get("fine_sliding_interior", np.nan)))
+        """Keep one fine record's series (:data:`KEPT`) at time ``t`` [s]."""
+        for k in KEPT[:-2]:
+            self.kept[k].append(obs[k])
+        self.kept["fine_sliding_interior"].append(float(obs.get("fine_sliding_interior", np.nan)))
+        self.kept["time"].append(t)
+
+    def curves(self):
+        """The elastic limit's curves of the records so far (:func:`postprocess.yieldpoint.elastic.fine_curves`)."""
+        k = self.kept
+        return elastic.fine_curves(k["fine_strain"], k["fine_stress"], k["fine_friction_dissipation"], self.st.L0,
+                                   k["time"], k["fine_sliding_interior"])
 
     def elastic_limit(self):
         """The product's elastic limit on these curves (:func:`postprocess.yieldpoint.elastic.product_limit`):
         (YieldPoint or None, why not or None). Kept until a record is added: the end of the shear
         asks twice (its state, its ``/summary``), and the bootstrap is the cost."""
-        n = len(self.curves["eq"])
+        n = len(self.kept["time"])
         if self._limit is None or self._limit[0] != n:
-            c = {k: np.asarray(v, float) for k, v in self.curves.items()}
+            c = self.curves()
             try:
-                got = elastic.product_limit(c["eq"], c["q"], c["p"], c["t"], c["D"], c["V"], c["si"],
-                                            creep_rate=creep.rate(self.st.meta)), None
+                got = elastic.product_limit(**c, creep_rate=creep.rate(self.st.meta)), None
             except (PlateauNotReached, ValueError) as e:
                 got = None, str(e)
             self._limit = (n, got)
@@ -196,7 +195,7 @@ class FineRecords:
     def summary(self):
         """``/summary`` entries: the elastic limit (``elastic_limit_*``) and the records' count and cost."""
         yp, why = self.elastic_limit()
-        s = {"shear_fine_records": len(self.curves["eq"]), "shear_fine_records_last_run": self.n,
+        s = {"shear_fine_records": len(self.kept["time"]), "shear_fine_records_last_run": self.n,
              "shear_fine_seconds_last_run": self.seconds, "shear_limit_seconds_last_run": self.live.seconds,
              "shear_limit_measures_last_run": self.live.measures}
         s.update(elastic.summary_entries(yp, why))
