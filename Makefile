@@ -345,8 +345,12 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	$(PY) -m postprocess.consolidation --runs $(RUNS) --csv $(FIG_TABLES)/consolidation.csv > /dev/null
 
 # the paper campaign's committed tables (docs/figures/paper), rewritten only when asked for by name
-paper-tables: FIG_TABLES = docs/figures/paper
-paper-tables: loci ## make loci with FIG_TABLES=docs/figures/paper: refresh the paper campaign's committed tables from the runs under RUNS
+##   PAPER_TABLES  folder of committed tables `make paper-tables` refreshes: docs/figures/paper (the
+##            whole campaign) or docs/figures/series (the fabric series block, docs/loci.md)
+##            (default docs/figures/paper)
+PAPER_TABLES ?= docs/figures/paper
+paper-tables: FIG_TABLES = $(PAPER_TABLES)
+paper-tables: loci ## make loci into PAPER_TABLES (default docs/figures/paper): refresh a campaign's committed tables from the runs under RUNS
 	@# the elastic-limit loci at W* = 3e-5, 1e-4, 3e-4: the measure's own systematic (a few minutes)
 	$(PY) -m postprocess.elastic_level $(FIG_TABLES)/loci_runs.csv --out $(FIG_TABLES)/elastic_level.csv
 

@@ -153,7 +153,9 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, phi_target=PHI_TARGET, 
     rng = np.random.default_rng(seed)
     sig = 0.5 * rng.uniform(1 - spread, 1 + spread, size=n)       # radii at scale 1, mean diam ~1
     sig /= 2 * sig.mean()                                        # exactly unit mean diameter
-    vol1 = 4.0 / 3.0 * math.pi * np.sum(sig ** 3)                # solid volume at scale 1
+    # solid volume at scale 1, σ³ by the C library's pow: numpy's ** 3 depends on the CPU
+    # (AVX-512 or not) in the last bit (as in yade_scripts/packing/powell.py)
+    vol1 = 4.0 / 3.0 * math.pi * np.sum([math.pow(v, 3) for v in sig])
     L = 1.0                                                      # work in a unit cube
     x = rng.uniform(0, L, size=(n, 3))
     s_out = _scale_at(phi_start, vol1, L)

@@ -449,7 +449,9 @@ def generate(n, seed, d_mean=D_MEAN, spread=SIZE_SPREAD, layer=LAYER, phi_guess=
     rng = np.random.default_rng(seed)
     R = 0.5 * d_mean
     rad = R * rng.uniform(1 - spread, 1 + spread, size=n)
-    v_mean = 4.0 / 3.0 * math.pi * np.mean(rad ** 3)
+    # r³ by the C library's pow, one radius at a time: numpy's own loop for ** 3 depends on the
+    # CPU (AVX-512 or not) in the last bit, which a settling's chaos turns into another state
+    v_mean = 4.0 / 3.0 * math.pi * np.mean([math.pow(r, 3) for r in rad])
     L = (n * v_mean / phi_guess) ** (1.0 / 3.0)
     dep = _Deposit(rad, L, R, spread, delta=layer * R, tol=OVERLAP_TOL * d_mean)
     dep.seed_pair(rng)
