@@ -1,0 +1,58 @@
+"""A seed's packing is the same on every CPU: numpy picks some loops by the CPU's SIMD features,
+and its AVX-512 ``** 3`` differs from the C library's pow in the last bit. That bit moved the
+Powell box's edge by 1e-16 m, and a settling's chaos turned it into another state of seed 2 at
+N = 2000 (coordination 4.653 against 4.708; docs/reliability.md, "Across machines").
+
+Checked by generating the packings twice, once with numpy's AVX-512 loops switched off
+(``NPY_DISABLE_CPU_FEATURES``, read when numpy is imported, hence a subprocess): on a CPU
+without AVX-512 there is nothing to switch off, and the test is skipped.
+"""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SEEDS = (1, 2)          # on the old code, powell's seed 2 and jodrey_tory's seeds 1 and 2 moved
+N = 2000
+
+
+def avx512_features():
+    """The AVX-512 loops numpy dispatches to on this CPU (the ones it allows to be switched off)."""
+    from numpy.core._multiarray_umath import __cpu_dispatch__ as D, __cpu_features__ as F
+    return [k for k in D if k.startswith("AVX512") and F.get(k)]
+
+
+GENERATE = """
+import sys
+import numpy as np
+from yade_scripts.packing import {module} as G
+out = {{}}
+for s in {seeds}:
+    got = G.generate({n}, s)
+    out.update({{f"{{s}}_{{i}}": np.asarray(v) for i, v in enumerate(got[:3])}})
+np.savez(sys.argv[1], **out)
+"""
+
+
+def generated(module, path, disabled):
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    if disabled:
+        env["NPY_DISABLE_CPU_FEATURES"] = ",".join(disabled)
+    code = GENERATE.format(module=module, seeds=SEEDS, n=N)
+    subprocess.run([sys.executable, "-c", code, str(path)], check=True, env=env, cwd=ROOT, timeout=600)
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+@pytest.mark.parametrize("module", ["powell", "jodrey_tory"])
+def test_a_seeds_packing_does_not_depend_on_the_cpus_simd(module, tmp_path):
+    off = avx512_features()
+    if not off:
+        pytest.skip("this CPU has no AVX-512: numpy's loops are the portable ones already")
+    a = generated(module, tmp_path / "on.npz", [])
+    b = generated(module, tmp_path / "off.npz", off)
+    differ = [k for k in a if not np.array_equal(a[k], b[k])]
+    assert not differ, f"{module}: {differ} differ with numpy's AVX-512 loops on and off"
