@@ -329,6 +329,13 @@ FIG_TABLES ?= results/figures
 ##            outside yade_scripts/scene/params.py TESTED; their product says outside_tested_range);
 ##            by default they are left out, one line each                  (default empty: left out)
 INCLUDE_UNTESTED ?=
+##   KEEP     1: `make loci` and `make paper-tables` keep the rows of FIG_TABLES' committed tables
+##            whose runs are not under RUNS: a campaign run in parts, on machines that keep no
+##            runs, grows its tables part by part (postprocess/carried.py; docs/campaigns.md)
+##            (default empty: the tables hold the runs under RUNS only)
+KEEP ?=
+# --keep FIG_TABLES/<table> when KEEP is on and the table is there (the first part has none)
+keep_arg = $(if $(filter-out 0,$(KEEP)),$(if $(wildcard $(FIG_TABLES)/$(1)),--keep $(FIG_TABLES)/$(1)))
 TABLE_FIGURES := fig5 fig6 fig7 fig8 fig_corners fig_fabric fig_checks fig_dem_vs_emt
 FIG_COMMON    := postprocess/figures/style.py postprocess/figures/cli.py postprocess/figures/all.py
 LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci_$(t).csv)
@@ -336,13 +343,14 @@ LOCI_CSVS     := $(foreach t,runs points fits curvature trend,$(FIG_TABLES)/loci
 .PHONY: loci paper-tables figures paper batch plateau-bench
 loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax_P*.h5 (q_T plateau, seeds averaged, fits, EMT beside), then the figures' tables in FIG_TABLES (default results/figures)
 	@mkdir -p $(FIG_TABLES)
-	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI)) $(if $(filter-out 0,$(INCLUDE_UNTESTED)),--include-untested)
+	$(PY) -m postprocess.loci --runs $(RUNS) --out $(basename $(LOCI)) $(if $(filter-out 0,$(INCLUDE_UNTESTED)),--include-untested) \
+	  $(call keep_arg,loci_runs.csv)
 	$(PY) -m postprocess.dem_vs_emt --loci $(LOCI) --out $(basename $(LOCI))_dem_vs_emt.csv
 	@# the curvature under each yield measure, all pressures and without the overconsolidated 100 kPa
 	$(PY) -m postprocess.loci_measures --loci $(basename $(LOCI)) --min-P-kPa 0 200 --out $(FIG_TABLES)/loci_measures.csv
-	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI)
+	$(PY) -m postprocess.figures.all --write-tables $(FIG_TABLES) --runs $(RUNS) --loci $(LOCI) $(call keep_arg,partition.csv)
 	@# the state each consolidation left at P: the sliding fraction the EMT's premise is checked on
-	$(PY) -m postprocess.consolidation --runs $(RUNS) --csv $(FIG_TABLES)/consolidation.csv > /dev/null
+	$(PY) -m postprocess.consolidation --runs $(RUNS) --csv $(FIG_TABLES)/consolidation.csv $(call keep_arg,consolidation.csv) > /dev/null
 
 # the paper campaign's committed tables (docs/figures/paper), rewritten only when asked for by name
 ##   PAPER_TABLES  folder of committed tables `make paper-tables` refreshes: docs/figures/paper (the
@@ -352,7 +360,8 @@ PAPER_TABLES ?= docs/figures/paper
 paper-tables: FIG_TABLES = $(PAPER_TABLES)
 paper-tables: loci ## make loci into PAPER_TABLES (default docs/figures/paper): refresh a campaign's committed tables from the runs under RUNS
 	@# the elastic-limit loci at W* = 3e-5, 1e-4, 3e-4: the measure's own systematic (a few minutes)
-	$(PY) -m postprocess.elastic_level $(FIG_TABLES)/loci_runs.csv --out $(FIG_TABLES)/elastic_level.csv
+	$(PY) -m postprocess.elastic_level $(FIG_TABLES)/loci_runs.csv --out $(FIG_TABLES)/elastic_level.csv \
+	  --runs-out $(FIG_TABLES)/elastic_level_runs.csv $(call keep_arg,elastic_level_runs.csv)
 
 figures: $(TABLE_FIGURES:%=$(FIG_TABLES)/%.pdf) $(if $(wildcard $(FIG_TABLES)/fig_sliding.csv),$(FIG_TABLES)/fig_sliding.pdf) ## Figs. 5-8, the corner states (fig_corners), the fabric series (fig_fabric), size and law (fig_checks) and DEM-vs-EMT from the tables in FIG_TABLES (no run needed: FIG_TABLES=docs/figures/paper, the paper campaign's committed ones); Fig. 4 from its own table (postprocess/figures/fig4.py) if there
 	@$(PY) -m postprocess.figures.all --tables $(FIG_TABLES) --outdir $(FIG_TABLES) --only fig4

@@ -20,10 +20,12 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import os
 import sys
 
 import numpy as np
 
+from postprocess.carried import carry
 from postprocess.contract import conventions as C
 from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
@@ -67,6 +69,32 @@ def row(path):
     except PlateauNotReached:
         out["q_over_p_fixed"] = np.nan
     return out
+
+
+#: a row's run: what a rebuild's run at hand supersedes (postprocess/carried.py)
+RUN_KEY = ("preparation", "model", "N", "seed", "P_Pa", "consolidation", "ramp_steps", "ramp_steps_per_decade")
+_INTS = ("N", "seed", "ramp_steps", "ramp_steps_per_decade", "confine_steps")
+_TEXT = ("preparation", "model", "consolidation", "path")
+
+
+def read_csv(path):
+    """The rows of a table written by ``--csv``, typed as :func:`row` makes them.
+
+    Raises
+    ------
+    ValueError
+        If its columns are not :data:`KEYS`.
+    """
+    with open(path, newline="") as fh:
+        rd = csv.DictReader(fh)
+        if rd.fieldnames != list(KEYS):
+            raise ValueError(f"{path}: columns {rd.fieldnames} != {list(KEYS)}")
+        return [{k: (v if k in _TEXT else int(v) if k in _INTS else float(v)) for k, v in r.items()} for r in rd]
+
+
+def run_key(r):
+    """A row's run (:data:`RUN_KEY`)."""
+    return tuple(r[k] for k in RUN_KEY)
 
 
 def state_of(parameters):
@@ -122,15 +150,21 @@ def main(argv=None):
     ap.add_argument("products", nargs="*")
     ap.add_argument("--runs", help="every finished triaxial product under this folder, beside the ones named")
     ap.add_argument("--csv", help="write every row to this CSV")
+    ap.add_argument("--keep", metavar="CSV", help="an earlier --csv table: its rows of the runs not found here "
+                                                  "are kept (a campaign's tables grown part by part)")
     a = ap.parse_args(argv)
     if not a.products and not a.runs:
         ap.error("name the triaxial products, or --runs FOLDER")
+    if a.keep and not os.path.isfile(a.keep):
+        ap.error(f"--keep {a.keep}: no such table (an earlier --csv of this command)")
     rows = []
     for path in a.products + (find_triaxial(a.runs) if a.runs else []):
         try:
             rows.append(row(path))
         except (KeyError, OSError, ValueError) as e:
             print(f"consolidation: {path}: skipped ({e})", file=sys.stderr)
+    if a.keep:
+        rows = carry(rows, read_csv(a.keep), run_key)
     rows.sort(key=lambda r: (r["preparation"], r["P_Pa"], r["consolidation"], r["ramp_steps_per_decade"], r["seed"]))
     print(text(rows))
     if a.csv:                     # whole or not at all

@@ -12,16 +12,21 @@ uncertainty, beside the statistical intervals.
     python -m postprocess.elastic_level docs/figures/paper/loci_runs.csv [--levels 3e-5 1e-4 3e-4] [--out ...]
 
 The runs table's ``path`` column names the products; a run whose product is not there, or has
-no fine records, is left out of every level.
+no fine records, is left out of every level, unless ``--keep`` names an earlier ``--runs-out``
+table that holds it (a campaign's tables grown part by part: :mod:`postprocess.carried`).
+
+    python -m postprocess.elastic_level RUNS_CSV --out LEVEL_CSV --runs-out LEVEL_RUNS_CSV [--keep LEVEL_RUNS_CSV]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
 
 from postprocess import loci, loci_io
+from postprocess.carried import carry
 from postprocess import loci_measures as LM
 from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import Product
@@ -61,6 +66,24 @@ def level_rows(runs, levels, log=print):
     return out
 
 
+def carried_levels(path, by_level):
+    """``by_level`` with the rows of an earlier ``--runs-out`` table ``path`` carried into each of
+    its levels where their run is not measured at that level already (:mod:`postprocess.carried`)."""
+    t = loci_io.read_csv_table(path, TBL.ELASTIC_LEVEL_RUNS)
+    kept = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
+    out = {}
+    for level, rows in by_level.items():
+        at = [{k: v for k, v in r.items() if k != "level"} for r in kept if np.isclose(r["level"], level, rtol=1e-9)]
+        out[level] = carry(rows, at, loci.run_key)
+    return out
+
+
+def runs_columns(by_level):
+    """The ELASTIC_LEVEL_RUNS columns of ``{level: rows}``."""
+    return loci.table_columns([{"level": level, **r} for level, rows in by_level.items() for r in rows],
+                              TBL.ELASTIC_LEVEL_RUNS)
+
+
 def table(by_level):
     """ELASTIC_LEVEL rows: per level, every state's b and every corner comparison's Δb."""
     out = []
@@ -84,18 +107,26 @@ def main(argv=None):
     ap.add_argument("runs", help="a loci runs table (loci_runs.csv of make loci)")
     ap.add_argument("--levels", type=float, nargs="+", default=list(LEVELS), help="W* values (default 3e-5 1e-4 3e-4)")
     ap.add_argument("--out", help="CSV to write (ELASTIC_LEVEL columns)")
+    ap.add_argument("--runs-out", help="CSV of the runs measured at each level (ELASTIC_LEVEL_RUNS columns)")
+    ap.add_argument("--keep", metavar="LEVEL_RUNS_CSV",
+                    help="an earlier --runs-out table: its rows of the runs whose product is not here are kept")
     a = ap.parse_args(argv)
     bad = [v for v in a.levels if not (np.isfinite(v) and 0 < v < 0.1)]
     if bad:
         ap.error(f"--levels {bad[0]:g}: allowed 0 < W* < 0.1 (a work over p V)")
-    t = loci_io.read_csv_table(a.runs, TBL.LOCI_RUNS)
-    runs = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
-    rows = table(level_rows(runs, a.levels))
+    if a.keep and not os.path.isfile(a.keep):
+        ap.error(f"--keep {a.keep}: no such table (an earlier --runs-out of this command)")
+    by_level = level_rows(loci.read_runs_table(a.runs), a.levels)
+    if a.keep:
+        by_level = carried_levels(a.keep, by_level)
+    rows = table(by_level)
     for r in rows:
         print(f"W* {r['level']:<7g} {r['row']:<14} {r['name']:<28} {r['model']:<7} N={r['N']:<5} "
               f"{r['b']:.3f} [{r['b_lo']:.3f}, {r['b_hi']:.3f}]")
     if a.out:
         loci_io.write_csv_table(loci.table_columns(rows, TBL.ELASTIC_LEVEL), TBL.ELASTIC_LEVEL, a.out)
+    if a.runs_out:
+        loci_io.write_csv_table(runs_columns(by_level), TBL.ELASTIC_LEVEL_RUNS, a.runs_out)
     return 0 if rows else 1
 
 

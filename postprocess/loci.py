@@ -39,7 +39,8 @@ from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHOD
                       sliding_yield, strain_yield)
 from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, elastic_summary, find_triaxial, load_triaxial
 from postprocess.contract.units import kPa
-from postprocess.loci_io import write_csv, write_hdf5
+from postprocess.carried import carry
+from postprocess.loci_io import read_csv_table, write_csv, write_hdf5
 
 DEFAULT_OUT = os.path.join("results", "loci")
 DEFAULT_SLIDING = 0.1
@@ -179,6 +180,37 @@ def mark_duplicates(rows, inputs, log=None):
         rows[use[k]].update(status="duplicate", reason=why)
         if log:
             log(f"loci: WARNING: {rows[use[k]]['path']}: {why}")
+
+
+def read_runs_table(path):
+    """The rows of a runs table at ``path`` (LOCI_RUNS columns, ``loci_runs.csv``) as dicts of
+    Python scalars, in file order."""
+    t = read_csv_table(path, TBL.LOCI_RUNS)
+    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
+
+
+def run_key(row):
+    """A run's identity in a runs table: its sweep point and seed."""
+    return tuple(row[k] for k in POINT_KEYS) + (row["seed"],)
+
+
+def carried_runs(path, rows, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING):
+    """``rows`` and the rows of the committed runs table ``path`` whose run is not among them
+    (:mod:`postprocess.carried`): every row but the unreadable products' (``error``, no key).
+
+    Raises
+    ------
+    ValueError
+        If the committed rows were measured with another plateau detector or sliding threshold
+        than this build's: a table of one criterion, or none.
+    """
+    kept = [r for r in read_runs_table(path) if r["status"] != "error"]
+    want = (f"plateau:{method}", float(sliding_threshold))
+    other = sorted({(r["criterion"], r["sliding_threshold"]) for r in kept} - {want})
+    if other:
+        raise ValueError(f"--keep {path}: its rows were measured with (criterion, sliding threshold) {other}, "
+                         f"this build with {want}: rebuild that table from its runs, or keep none")
+    return carry(rows, kept, run_key)
 
 
 def elastic_columns(s, p_dev_rms=0.0):
@@ -423,11 +455,14 @@ def leave_out_untested(row, summary, log=None):
             f"(--include-untested, make loci INCLUDE_UNTESTED=1, puts it back)")
 
 
-def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=None, include_untested=False):
+def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=None, include_untested=False,
+          keep=None):
     """Loci tables from triaxial product paths.
 
     A run made outside the tested ranges is left out of the points and fits (``status =
-    "untested"``, one line each in ``log``) unless ``include_untested``.
+    "untested"``, one line each in ``log``) unless ``include_untested``. With ``keep``, a
+    committed runs table, its rows of the runs not among ``paths`` join them
+    (:func:`carried_runs`).
 
     Returns
     -------
@@ -454,6 +489,12 @@ def build(paths, method=DEFAULT_METHOD, sliding_threshold=DEFAULT_SLIDING, log=N
         if not include_untested:
             leave_out_untested(row, curves.summary, log)
         rows.append(row)
+    if keep:
+        n = len(rows)
+        rows = carried_runs(keep, rows, method, sliding_threshold)
+        inputs += [None] * (len(rows) - n)
+        if log:
+            log(f"loci: {len(rows) - n} run(s) carried from {keep}")
     mark_duplicates(rows, inputs, log)
     points = aggregate(rows)
     fits, curvature = fit_points(points, rows)
@@ -544,21 +585,31 @@ def main(argv=None):
     ap.add_argument("--include-untested", action="store_true",
                     help="fit the runs made outside the tested ranges too (their /summary outside_tested_range; "
                          "default: left out, one line each)")
+    ap.add_argument("--keep", metavar="RUNS_CSV",
+                    help="a committed runs table (loci_runs.csv) whose rows of the runs not found here are kept: "
+                         "a campaign's tables grown part by part (postprocess/carried.py)")
     a = ap.parse_args(argv)
+    if a.keep:          # refused before any product is read
+        if not os.path.isfile(a.keep):
+            ap.error(f"--keep {a.keep}: no such runs table (a loci_runs.csv of make loci)")
+        try:
+            carried_runs(a.keep, [], a.method, a.sliding)
+        except ValueError as e:
+            ap.error(str(e))
     paths = a.paths or find_triaxial(a.runs, TRIAXIAL_GLOB)
-    if not paths:
+    if not paths and not a.keep:
         print(f"loci: no triaxial products under {a.runs}/{TRIAXIAL_GLOB}; run `make batch` or "
               f"`make triaxial` first", file=sys.stderr)
         return 1
     tables = build(paths, a.method, a.sliding, log=lambda m: print(m, file=sys.stderr),
-                   include_untested=a.include_untested)
+                   include_untested=a.include_untested, keep=a.keep)
     h5 = write_hdf5(tables, a.out + ".h5", meta={"criterion": f"plateau:{a.method}",
-                                                  "sources": list(map(str, paths))})
+                                                  "sources": list(map(str, paths)) + ([a.keep] if a.keep else [])})
     csvs = write_csv(tables, a.out)
     print(format_table(tables))
     n_ok = int(np.sum(tables["runs"]["status"] == "ok"))
     n_out = int(np.sum(tables["runs"]["status"] == "untested"))
-    print(f"\nloci: {n_ok}/{len(paths)} runs reached the q_T plateau"
+    print(f"\nloci: {n_ok}/{len(tables['runs']['status'])} runs reached the q_T plateau"
           + (f" and are fitted ({n_out} outside the tested range left out)" if n_out else "")
           + f"; wrote {h5}, " + ", ".join(csvs))
     return 0

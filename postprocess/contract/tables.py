@@ -393,6 +393,9 @@ ELASTIC_LEVEL = (
     Column("b_hi", "1", "f", "upper end of its 95 % interval"),
     Column("pvalue", "1", "f", "p-value of b = 1, or of Δb = 0"),
 )
+#: the runs behind ELASTIC_LEVEL: one LOCI_RUNS row per level and run, its elastic columns measured
+#: at that level (what a rebuild without the product carries, postprocess/carried.py)
+ELASTIC_LEVEL_RUNS = ELASTIC_LEVEL[:1] + LOCI_RUNS
 
 ELASTIC_ERROR_KEYS = ("packing", "N", "model", "compaction_end", "P_Pa", "inertial_number")
 #: the elastic limit's error bar and rate convergence (postprocess.elastic_error, docs/yield.md, "Error

@@ -19,8 +19,8 @@ import os
 import sys
 
 from postprocess import dem_vs_emt
-
 from postprocess import loci_io
+from postprocess.carried import carry
 from postprocess.figures import fig4, fig8, fig_dem_vs_emt, fig_partition
 from postprocess.figures.cli import LOCI_FILE
 from postprocess.runs import find_triaxial, load_triaxial
@@ -42,14 +42,19 @@ def table_args(name, folder):
     return ["--tables", folder]
 
 
-def write_tables(folder, runs="runs", loci_file=None, log=print):
+def write_tables(folder, runs="runs", loci_file=None, log=print, keep=None):
     """Write the figures' tables into ``folder`` from the runs under ``runs`` and the loci
-    table ``loci_file`` (default ``results/loci.h5``, ``make loci``); return the paths."""
+    table ``loci_file`` (default ``results/loci.h5``, ``make loci``); return the paths.
+
+    With ``keep``, a committed ``partition.csv``, its curves of the runs not under ``runs`` are
+    drawn too (:mod:`postprocess.carried`); the loci tables carry their own (``loci --keep``)."""
     loci_file = loci_file or LOCI_FILE
     if not os.path.exists(loci_file):
         raise FileNotFoundError(f"no loci table {loci_file} (make loci writes it from the runs)")
     tables = loci_io.read_hdf5(loci_file)[0]
     curves = fig_partition.paper_curves([load_triaxial(p) for p in find_triaxial(runs)])
+    if keep:
+        curves = fig_partition.paper_curves(carry(curves, fig_partition.read_table(keep), fig_partition.curve_key))
     written = [fig_partition.write_table(curves, os.path.join(folder, fig_partition.TABLE))]
     written += loci_io.write_csv(tables, os.path.join(folder, fig8.TABLE_STEM))
     written.append(dem_vs_emt.write_csv(dem_vs_emt.build(tables), os.path.join(folder, fig_dem_vs_emt.TABLE)))
@@ -65,10 +70,14 @@ def main(argv=None):
     ap.add_argument("--write-tables", metavar="FOLDER", help="instead of drawing: write the tables into FOLDER")
     ap.add_argument("--runs", default="runs", help="triaxial products for --write-tables (default runs)")
     ap.add_argument("--loci", help="loci table for --write-tables (default results/loci.h5)")
+    ap.add_argument("--keep", metavar="PARTITION_CSV",
+                    help="for --write-tables: a committed partition.csv whose curves of the runs not found are kept")
     a = ap.parse_args(argv)
+    if a.keep and not os.path.isfile(a.keep):
+        ap.error(f"--keep {a.keep}: no such table (a partition.csv of --write-tables)")
     if a.write_tables:
         try:
-            write_tables(a.write_tables, a.runs, a.loci)
+            write_tables(a.write_tables, a.runs, a.loci, keep=a.keep)
         except FileNotFoundError as e:
             print(f"figures: {e}", file=sys.stderr)
             return 1

@@ -202,6 +202,11 @@ def select_runs(packing, P_pa, products=None, root="runs", loaded=None):
     return select(loaded, packing=packing, P=P_pa)
 
 
+def curve_key(c):
+    """A Curve's run: what a table holds once (packing, P, model, N, compaction end, seed)."""
+    return (c.packing, c.P, c.model, c.N, c.compaction_end, c.seed)
+
+
 def paper_curves(loaded):
     """The Curves Figs. 5–7 draw (their packing at their pressure and at the compared one) of
     ``loaded``, of the default preparation where runs of several exist: what the table holds."""
@@ -210,7 +215,7 @@ def paper_curves(loaded):
         for PP in (P, COMPARE_P_KPA.get(P)):
             if PP is not None:
                 out += [Curve.of(c) for c in select_runs(pk, from_kPa(PP), loaded=loaded)]
-    out = list({(c.packing, c.P, c.model, c.N, c.compaction_end, c.seed): c for c in out}.values())
+    out = list({curve_key(c): c for c in out}.values())
     if len({c.compaction_end for c in out}) > 1 and any(c.compaction_end == DEFAULT_PREPARATION for c in out):
         out = [c for c in out if c.compaction_end == DEFAULT_PREPARATION]
     return sorted(out, key=lambda c: (c.packing, c.P, c.model, c.N, c.compaction_end, c.seed))

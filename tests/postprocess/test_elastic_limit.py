@@ -214,3 +214,14 @@ def test_the_fine_curves_are_the_papers_q_and_p_of_the_records():
     assert np.isnan(c["sliding_interior"]).all()
     assert np.array_equal(EL.fine_curves(strain, stress, [0, 0], box0, [0, 1], [0.0, 0.25])["sliding_interior"],
                           [0.0, 0.25])
+
+
+def test_three_fine_records_are_three_strains_not_one_tensor():
+    """A running shear measures at every record, the third too: its (3, 3) strain array is three
+    records of principal strains, not one strain tensor (whose diagonal gave one ε_q and stopped
+    the shear with an IndexError)."""
+    strain = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1e-3], [1e-3, 1e-3, -2e-3]])
+    stress = np.array([np.diag([-1e5, -1e5, -1e5])] * 3)
+    c = EL.fine_curves(strain, stress, [0.0, 0.0, 0.0], np.ones(3), [0.0, 1.0, 2.0])
+    assert np.allclose(c["eps_q"], [0.0, 2e-3 / 3, 2e-3], rtol=0, atol=1e-15)
+    assert all(np.shape(v) == (3,) for v in c.values())
