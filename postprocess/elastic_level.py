@@ -69,8 +69,7 @@ def level_rows(runs, levels, log=print):
 def carried_levels(path, by_level):
     """``by_level`` with the rows of an earlier ``--runs-out`` table ``path`` carried into each of
     its levels where their run is not measured at that level already (:mod:`postprocess.carried`)."""
-    t = loci_io.read_csv_table(path, TBL.ELASTIC_LEVEL_RUNS)
-    kept = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
+    kept = loci_io.read_rows(path, TBL.ELASTIC_LEVEL_RUNS)
     out = {}
     for level, rows in by_level.items():
         at = [{k: v for k, v in r.items() if k != "level"} for r in kept if np.isclose(r["level"], level, rtol=1e-9)]

@@ -40,7 +40,7 @@ from postprocess.yieldpoint.plateau import (DEFAULT_METHOD, FIXED_STRAIN, METHOD
 from postprocess.runs import RUNS_DIR, TRIAXIAL_GLOB, duplicate_runs, elastic_summary, find_triaxial, load_triaxial
 from postprocess.contract.units import kPa
 from postprocess.carried import carry
-from postprocess.loci_io import read_csv_table, write_csv, write_hdf5
+from postprocess.loci_io import read_rows, write_csv, write_hdf5
 
 DEFAULT_OUT = os.path.join("results", "loci")
 DEFAULT_SLIDING = 0.1
@@ -185,8 +185,7 @@ def mark_duplicates(rows, inputs, log=None):
 def read_runs_table(path):
     """The rows of a runs table at ``path`` (LOCI_RUNS columns, ``loci_runs.csv``) as dicts of
     Python scalars, in file order."""
-    t = read_csv_table(path, TBL.LOCI_RUNS)
-    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(len(t["path"]))]
+    return read_rows(path, TBL.LOCI_RUNS)
 
 
 def run_key(row):

@@ -126,6 +126,14 @@ def read_csv_table(path, spec):
     return cols
 
 
+def read_rows(path, spec):
+    """The rows of a table written by :func:`write_csv_table` (columns ``spec``) as dicts of
+    Python scalars, in file order."""
+    t = read_csv_table(path, spec)
+    n = len(t[spec[0].name])
+    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(n)]
+
+
 def write_csv(tables, stem):
     """Write ``<stem>_runs.csv``, ``<stem>_points.csv``, ... (every loci table; SI, schema order)."""
     return [write_csv_table(tables[tname], spec, f"{stem}_{tname}.csv") for tname, spec in TBL.LOCI_TABLES.items()]

@@ -172,6 +172,17 @@ def test_deviatoric_strain_sign():
     assert conventions.volumetric_strain(e) == pytest.approx(0.0)
 
 
+def test_three_records_of_strain_are_three_strains_not_a_tensor():
+    """A product's strain series is principal strains, shape (n, 3): at n = 3 it is still three
+    records (it was read as one tensor's diagonal, which stopped a running shear at its third
+    fine record)."""
+    e = np.array([[0.0, 0.0, 0.0], [0.005, 0.005, -0.01], [0.01, 0.0, 0.0]])
+    np.testing.assert_allclose(conventions.deviatoric_strain(e), [0.0, 0.01, 1 / 300], rtol=1e-12)
+    np.testing.assert_allclose(conventions.volumetric_strain(e), [0.0, 0.0, -0.01], rtol=1e-12)
+    with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
+        conventions.deviatoric_strain(np.zeros((2, 2)))
+
+
 def test_emt_imports_without_yade_h5py_matplotlib():
     """emt must work with numpy and scipy alone."""
     blocker = (

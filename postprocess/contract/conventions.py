@@ -68,16 +68,26 @@ def axial_lateral_ratio(sigma_t):
     return d[..., Z] / (0.5 * (d[..., 0] + d[..., 1]))
 
 
+def _principal(strain_t):
+    """Principal strains, shape (..., 3): the box's, as every strain is stored and observed. Never
+    read as a tensor: three records, shape (3, 3), are three strains."""
+    e = np.asarray(strain_t, dtype=float)
+    if e.shape[-1:] != (3,):
+        raise ValueError(f"principal strains must have shape (..., 3), got {e.shape}")
+    return e
+
+
 def deviatoric_strain(strain_t):
-    """Deviatoric strain ε_q = −(2/3)(ε_zz − (ε_xx + ε_yy)/2) from tension-positive principal strains.
+    """Deviatoric strain ε_q = −(2/3)(ε_zz − (ε_xx + ε_yy)/2) from tension-positive principal
+    strains, shape (..., 3).
 
     Positive when z shortens relative to the lateral axes (triaxial compression);
     it is the work-conjugate of the soil-mechanics q (Figs. 5–7 abscissa).
     """
-    e = _diag(strain_t)
+    e = _principal(strain_t)
     return -(2.0 / 3.0) * (e[..., Z] - 0.5 * (e[..., 0] + e[..., 1]))
 
 
 def volumetric_strain(strain_t):
-    """Volumetric strain ε_v = −tr ε (positive in compaction)."""
-    return -_diag(strain_t).sum(axis=-1)
+    """Volumetric strain ε_v = −tr ε (positive in compaction) of principal strains, shape (..., 3)."""
+    return -_principal(strain_t).sum(axis=-1)

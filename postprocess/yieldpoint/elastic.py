@@ -466,9 +466,7 @@ def fine_curves(strain, stress, dissipation, box0, time, sliding_interior=None):
     stress = np.asarray(stress, float).reshape(-1, 3, 3)
     n = strain.shape[0]
     si = np.full(n, np.nan) if sliding_interior is None else np.asarray(sliding_interior, float).reshape(n)
-    # as diagonal tensors: three records of principal strains, shape (3, 3), would read as one tensor
-    tensors = strain[:, :, None] * np.eye(3)
-    return {"eps_q": C.deviatoric_strain(tensors), "q": C.deviator_q(stress), "p": C.mean_pressure(stress),
+    return {"eps_q": C.deviatoric_strain(strain), "q": C.deviator_q(stress), "p": C.mean_pressure(stress),
             "time": np.asarray(time, float).reshape(n), "dissipation": np.asarray(dissipation, float).reshape(n),
             "volume": np.prod(np.asarray(box0, float) * np.exp(strain), axis=-1), "sliding_interior": si}
 
