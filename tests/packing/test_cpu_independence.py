@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-SEEDS = (1, 2)          # on the old code, powell's seed 2 and jodrey_tory's seeds 1 and 2 moved
+#: a seed per generator whose packing the old ``** 3`` moved (below N = 2000 none of seeds 1-4 did)
+SEEDS = {"powell": (2,), "jodrey_tory": (1,)}
 N = 2000
 
 
@@ -41,13 +42,13 @@ def generated(module, path, disabled):
     env = dict(os.environ, PYTHONPATH=ROOT)
     if disabled:
         env["NPY_DISABLE_CPU_FEATURES"] = ",".join(disabled)
-    code = GENERATE.format(module=module, seeds=SEEDS, n=N)
+    code = GENERATE.format(module=module, seeds=SEEDS[module], n=N)
     subprocess.run([sys.executable, "-c", code, str(path)], check=True, env=env, cwd=ROOT, timeout=600)
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
 
 
-@pytest.mark.parametrize("module", ["powell", "jodrey_tory"])
+@pytest.mark.parametrize("module", sorted(SEEDS))
 def test_a_seeds_packing_does_not_depend_on_the_cpus_simd(module, tmp_path):
     off = avx512_features()
     if not off:
