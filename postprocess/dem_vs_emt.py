@@ -135,7 +135,10 @@ def build(tables, states=None):
     tables : dict
         Loci tables with ``runs`` and ``points``.
     states : dict, optional
-        ``{product path: run_state(path)}``; by default read from each ok run's product.
+        ``{product path: run_state(path)}``; by default read from each ok run's product. A run
+        whose product is not here (a row carried into the runs table, :mod:`postprocess.carried`)
+        adds nothing to the product-read columns (``coordination0``, ``solid_fraction0``,
+        ``eps_settled``); ε comes from the points table, so the theory's columns are whole.
 
     Returns
     -------
@@ -153,7 +156,9 @@ def build(tables, states=None):
     for i in range(len(pts["packing"])):
         row = {k: pts[k][i] for k in KEYS + FROM_POINTS}
         paths = by_point.get(tuple(_norm(pts[k][i]) for k in POINT_KEYS), [])
-        st = [states[p] if p in states else states.setdefault(p, run_state(p)) for p in paths]
+        # a row carried from a committed table (make loci KEEP=1) has no product here
+        st = [states[p] if p in states else states.setdefault(p, run_state(p))
+              for p in paths if p in states or os.path.exists(p)]
         row["coordination0"] = _mean([s["k0"] for s in st])
         row["solid_fraction0"] = _mean([s["phi0"] for s in st])
         row["eps_settled"] = _mean([s["eps_settled"] for s in st])

@@ -89,3 +89,16 @@ def test_csv_round_trip_is_exact(table, tmp_path):
             assert list(back[name]) == list(col), name
         else:
             np.testing.assert_array_equal(back[name], col, err_msg=name)
+
+
+def test_runs_whose_product_is_not_here_leave_the_theory_whole(table):
+    """A campaign grown in parts carries runs table rows whose products stayed on another
+    machine: the EMT columns come from the points' ε, the product-read ones from the runs here."""
+    t, tables = table
+    runs = dict(tables["runs"])
+    runs["path"] = np.array([p if seed == 1 else p + ".elsewhere" for p, seed in zip(runs["path"], runs["seed"])],
+                            dtype=object)
+    carried = DV.build({**tables, "runs": runs})
+    for c in ("fabric_eps0", "emt_omega", "emt_q_over_p", "emt_chi_imposed", "eps_match", "coordination0",
+              "solid_fraction0"):
+        np.testing.assert_allclose(carried[c], t[c], rtol=1e-12, err_msg=c)
