@@ -84,7 +84,8 @@ def runs_columns(by_level):
 
 
 def table(by_level):
-    """ELASTIC_LEVEL rows: per level, every state's b and every corner comparison's Δb."""
+    """ELASTIC_LEVEL rows: per level, every state's b, every corner comparison's Δb and the
+    fabric series' slope db/dε (:func:`postprocess.loci_measures.fabric_series_trend`)."""
     out = []
     for level, rows in by_level.items():
         fitted = LM.fit_measures(rows, measures=("elastic",))
@@ -98,7 +99,15 @@ def table(by_level):
                 out.append(dict(level=level, row=comp, name=f"{d['state_a']} − {d['state_b']}", model=d["model"],
                                 N=d["N"], n_points=d["n_points_a"], b=d["delta_b"], b_lo=d["delta_b_lo"],
                                 b_hi=d["delta_b_hi"], pvalue=d["pvalue"]))
+        out += [_fabric_row(level, t) for t in LM.fabric_series_trend(rows) if t["measure"] == "elastic"]
     return out
+
+
+def _fabric_row(level, t):
+    """The ELASTIC_LEVEL row of a fabric-series trend ``t``: db/dε over its seed loci."""
+    return dict(level=level, row=LM.FABRIC_SERIES, name="db/dε", model=t["model"], N=t["N"],
+                n_points=t["n_seed_loci"], b=t["slope"], b_lo=t["slope_lo"], b_hi=t["slope_hi"],
+                pvalue=t["slope_pvalue"])
 
 
 def main(argv=None):

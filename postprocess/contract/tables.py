@@ -384,14 +384,14 @@ STATES_TABLE = (
 #: docs/loci.md): one row per level and state (b) or comparison (Δb, as LOCI_CLAIM)
 ELASTIC_LEVEL = (
     Column("level", "1", "f", "the level W* the excess frictional dissipation over p V reaches (default 1e-4)"),
-    Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...)"),
+    Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...) | fabric-series (db/dε)"),
     Column("name", "1", "s", "the state's PREPARATION= name, or state_a − state_b"),
 ) + tuple(next(c for c in _SWEEP if c.name == k) for k in ("model", "N")) + (
-    Column("n_points", "1", "i", "pressures of the locus (of state a for a comparison)"),
-    Column("b", "1", "f", "exponent of q = q_ref (p/p_ref)^b, or Δb = b_a − b_b"),
+    Column("n_points", "1", "i", "pressures of the locus (of state a for a comparison; seed loci for fabric-series)"),
+    Column("b", "1", "f", "exponent of q = q_ref (p/p_ref)^b, or Δb = b_a − b_b, or the slope db/dε"),
     Column("b_lo", "1", "f", "lower end of its 95 % interval"),
     Column("b_hi", "1", "f", "upper end of its 95 % interval"),
-    Column("pvalue", "1", "f", "p-value of b = 1, or of Δb = 0"),
+    Column("pvalue", "1", "f", "p-value of b = 1, or of Δb = 0, or of db/dε = 0"),
 )
 #: the runs behind ELASTIC_LEVEL: one LOCI_RUNS row per level and run, its elastic columns measured
 #: at that level (what a rebuild without the product carries, postprocess/carried.py)

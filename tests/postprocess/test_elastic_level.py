@@ -50,3 +50,27 @@ def test_a_level_outside_its_range_is_refused_by_name(tmp_path, capsys):
     with pytest.raises(SystemExit):
         EV.main([str(tmp_path / "none.csv"), "--levels", "0"])
     assert "--levels 0: allowed 0 < W* < 0.1" in capsys.readouterr().err
+
+
+def test_the_fabric_series_slope_is_measured_at_every_level(tmp_path):
+    """Two states of the fabric series, three seeds each, whose planted onsets of irreversibility
+    q_y grow as p^(0.9 + 3 ε) (ε −0.03 and +0.03): every level has a db/dε row, the default
+    level's is the runs table's own trend, and it is positive beyond its interval (the crossing
+    of W* lies above q_y by a hardening that p does not scale, so it is not the planted 3)."""
+    rows = []
+    for end, eps in (("series-r-1", -0.03), ("aniso-dense", 0.03)):
+        for seed in (1, 2, 3):
+            for P in PRESSURES:
+                qy = 0.08 * (P / PRESSURES[0]) ** (3 * eps - 0.1)
+                rec = elastic_limit_record(q_over_p_yield=qy, p0=P, seed=seed + int(P / 1e5) + (eps > 0) * 50)
+                path = triax_path(tmp_path, "aniso", P, seed=seed).replace(".h5", f"_{end}.h5")
+                write_triaxial(path, P=P, packing="aniso", seed=seed, fine=rec, model="hertz", fabric_eps0=eps,
+                               extra_parameters={"compaction_end": end})
+                rows.append(loci.run_row(loci.load_triaxial(path)))
+    by = EV.level_rows(rows, (3e-5, 1e-4, 3e-4), log=lambda m: None)
+    fabric = {r["level"]: r for r in EV.table(by) if r["row"] == "fabric-series"}
+    assert sorted(fabric) == [3e-5, 1e-4, 3e-4]
+    from postprocess import loci_measures as LM
+    own = next(t for t in LM.fabric_series_trend(rows) if t["measure"] == "elastic")
+    assert fabric[1e-4]["b"] == pytest.approx(own["slope"], rel=1e-9) and fabric[1e-4]["n_points"] == 6
+    assert fabric[1e-4]["b_lo"] > 0, fabric[1e-4]
