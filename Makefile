@@ -13,6 +13,14 @@ export PYTHONPATH := $(CURDIR)
 export OMP_WAIT_POLICY := PASSIVE
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND := Agg
+# numpy's AVX-512 loops round some results differently from its AVX2 ones in the last bit, and the
+# compression's chaos turns that bit into another state: every process run here uses the loops
+# an AVX2 host uses (the AVX-512 ones this CPU has are switched off; docs/reliability.md)
+ifeq ($(origin NPY_DISABLE_CPU_FEATURES),undefined)
+NPY_DISABLE_CPU_FEATURES := $(shell /usr/bin/python3 -c "from numpy.core._multiarray_umath import \
+  __cpu_dispatch__ as D, __cpu_features__ as F; print(','.join(k for k in D if k.startswith('AVX512') and F.get(k)))" 2>/dev/null)
+endif
+export NPY_DISABLE_CPU_FEATURES
 ##   VERBOSE  1: print make's recipe lines, each phase's end, YADE's banner, the files written (default quiet)
 VERBOSE ?=
 export VERBOSE
