@@ -357,3 +357,47 @@ def curvature_trend(eps, b, b_err, confidence=CONFIDENCE):
                       f"[{out['slope_lo']:.3g}, {out['slope_hi']:.3g}], p-value {out['slope_pvalue']:.3g}"
                       f" ({e.size} packings)")
     return out
+
+
+def fit_line(p, q, q_err=None, intercept=False):
+    """Weighted least-squares ``q = M p`` or ``q = M p + c`` [Pa]
+    (:func:`fit_mc`, p taken as exact).
+
+    Parameters
+    ----------
+    p, q : array_like
+        Locus points [Pa].
+    q_err : array_like, optional
+        Error bars of q [Pa]; used as weights 1/q_err² if all are finite and > 0.
+    intercept : bool
+        Fit the intercept c too.
+
+    Returns
+    -------
+    dict
+        ``M, M_err, M_lo, M_hi, c_Pa, c_err_Pa, c_lo_Pa, c_hi_Pa, phi_deg, rms_resid_Pa, chi2_red,
+        dof, n_points, residuals`` (residuals q − fit [Pa], in the input order). Parameter errors
+        are scaled by sqrt(χ²_red) when χ²_red > 1 (scatter beyond the error bars); without
+        error bars the points weigh equally and the errors come from the residuals
+        (ordinary least squares; χ²_red is then NaN).
+    """
+    p = np.asarray(p, float)
+    q = np.asarray(q, float)
+    weighted = q_err is not None and np.all(np.isfinite(q_err)) and np.all(np.asarray(q_err) > 0)
+    if weighted:
+        sigma = np.asarray(q_err, float)
+    else:
+        # equal weights so small that any residual scatter exceeds them: the errors are the residuals'
+        sigma = np.full(p.size, 1e-12 * max(float(np.max(np.abs(q), initial=0.0)), 1.0))
+    out = fit_mc(p, q, np.zeros_like(p), sigma, intercept=intercept)
+    if not weighted:
+        out["chi2_red"] = np.nan
+    out["phi_deg"] = friction_angle_deg(out["M"])
+    return out
+
+
+def friction_angle_deg(M):
+    """Mohr–Coulomb friction angle [deg] of the slope M of the paper's q = M p: sin φ = 3M/(3 + M)
+    (NaN outside |sin φ| ≤ 1)."""
+    s = 3.0 * M / (3.0 + M)
+    return float(np.degrees(np.arcsin(s))) if -1 <= s <= 1 else np.nan

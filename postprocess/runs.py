@@ -26,6 +26,7 @@ from postprocess.contract import conventions as C
 from postprocess.contract.h5md import Product
 from postprocess.contract.units import kPa
 from postprocess.yieldpoint import elastic as EL
+from postprocess.yieldpoint.curves import fine_curves
 from postprocess.yieldpoint.results import PlateauNotReached
 
 #: the run parameters that identify a point of the sweep (seeds are averaged over)
@@ -211,7 +212,7 @@ FINE_NEEDED = ("fine_strain", "fine_stress", "fine_friction_dissipation")
 
 def fine_records(run):
     """The shear's fine records of an open product ``run``, as the elastic limit reads them
-    (:func:`postprocess.yieldpoint.elastic.fine_curves` of its series, the conversion the running
+    (:func:`postprocess.yieldpoint.curves.fine_curves` of its series, the conversion the running
     shear makes too), or None if it has none.
 
     Returns
@@ -226,7 +227,7 @@ def fine_records(run):
         return None
     _, t, strain = run.series("fine_strain")
     si = run.series("fine_sliding_interior")[2] if run.has("fine_sliding_interior") else None
-    return EL.fine_curves(strain, run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2],
+    return fine_curves(strain, run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2],
                           run.series("box_size")[2][0], t, si)
 
 

@@ -5,6 +5,7 @@ names (follow_limit while shearing, settle_limit at the end). New: neither exist
 import numpy as np
 import pytest
 
+from postprocess.yieldpoint import curves as CV
 from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint.synthetic import elastic_limit_record
 from yade_scripts.stages import states
@@ -12,7 +13,7 @@ from yade_scripts.stages.triaxial import stage as triaxial_stage
 from yade_scripts.stages.triaxial.fine_records import LiveLimit
 
 RATE = 0.1       # strain rate of the synthetic record's clock [1/s]
-ARGS = elastic.CURVES
+ARGS = CV.CURVES
 
 
 def record(seed=1):

@@ -384,7 +384,8 @@ STATES_TABLE = (
 #: docs/loci.md): one row per level and state (b) or comparison (Δb, as LOCI_CLAIM)
 ELASTIC_LEVEL = (
     Column("level", "1", "f", "the level W* the excess frictional dissipation over p V reaches (default 1e-4)"),
-    Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...) | fabric-series (db/dε)"),
+    Column("row", "1", "s", "state (a locus's b) | a LOCI_CLAIM comparison (claim, density-aniso, ...) | "
+                            "fabric-series (db/dε)"),
     Column("name", "1", "s", "the state's PREPARATION= name, or state_a − state_b"),
 ) + tuple(next(c for c in _SWEEP if c.name == k) for k in ("model", "N")) + (
     Column("n_points", "1", "i", "pressures of the locus (of state a for a comparison; seed loci for fabric-series)"),

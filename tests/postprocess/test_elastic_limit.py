@@ -9,6 +9,7 @@ the N = 2000 fine records have 5e-4–9e-4, 1.5e-4–4e-4, 2e-3–3e-3, 2e-7–2
 import numpy as np
 import pytest
 
+from postprocess.yieldpoint import curves as CV
 from postprocess.yieldpoint import elastic as EL
 from postprocess.yieldpoint.results import PlateauNotReached
 from postprocess.yieldpoint.synthetic import elastic_limit_record
@@ -206,13 +207,13 @@ def test_the_fine_curves_are_the_papers_q_and_p_of_the_records():
     strain = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1e-3]])
     stress = np.array([np.diag([-1e5, -1e5, -1e5]), np.diag([-1e5, -1e5, -1.6e5])])
     box0 = np.array([2e-3, 3e-3, 4e-3])
-    c = EL.fine_curves(strain, stress, [0.0, 1e-9], box0, [0.0, 1.0])
-    assert tuple(c) == EL.CURVES
+    c = CV.fine_curves(strain, stress, [0.0, 1e-9], box0, [0.0, 1.0])
+    assert tuple(c) == CV.CURVES
     assert np.allclose(c["eps_q"], [0.0, 2e-3 / 3], rtol=0, atol=1e-15)
     assert np.allclose(c["q"], [0.0, 3e4]) and np.allclose(c["p"], [1e5, 1.2e5])
     assert np.allclose(c["volume"], 24e-9 * np.exp([0.0, -1e-3]), rtol=1e-12)
     assert np.isnan(c["sliding_interior"]).all()
-    assert np.array_equal(EL.fine_curves(strain, stress, [0, 0], box0, [0, 1], [0.0, 0.25])["sliding_interior"],
+    assert np.array_equal(CV.fine_curves(strain, stress, [0, 0], box0, [0, 1], [0.0, 0.25])["sliding_interior"],
                           [0.0, 0.25])
 
 
@@ -222,6 +223,6 @@ def test_three_fine_records_are_three_strains_not_one_tensor():
     the shear with an IndexError)."""
     strain = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1e-3], [1e-3, 1e-3, -2e-3]])
     stress = np.array([np.diag([-1e5, -1e5, -1e5])] * 3)
-    c = EL.fine_curves(strain, stress, [0.0, 0.0, 0.0], np.ones(3), [0.0, 1.0, 2.0])
+    c = CV.fine_curves(strain, stress, [0.0, 0.0, 0.0], np.ones(3), [0.0, 1.0, 2.0])
     assert np.allclose(c["eps_q"], [0.0, 2e-3 / 3, 2e-3], rtol=0, atol=1e-15)
     assert all(np.shape(v) == (3,) for v in c.values())

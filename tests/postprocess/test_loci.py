@@ -6,6 +6,7 @@ import pytest
 from postprocess import loci
 
 from postprocess import loci_io
+from postprocess import locus_stats as LS
 from postprocess.contract import tables as TBL
 from postprocess.contract.h5md import SchemaError
 from postprocess.yieldpoint import elastic as EL
@@ -97,14 +98,14 @@ def test_read_refuses_a_wrong_unit(tmp_path):
 
 def test_fit_line_exact_and_weighted():
     p = np.array([1e5, 2e5, 4e5, 8e5])
-    f = loci.fit_line(p, 0.5 * p + 1e4, intercept=True)
+    f = LS.fit_line(p, 0.5 * p + 1e4, intercept=True)
     assert f["M"] == pytest.approx(0.5) and f["c_Pa"] == pytest.approx(1e4)
-    f0 = loci.fit_line(p, 0.5 * p, q_err=np.full(4, 1e3))
+    f0 = LS.fit_line(p, 0.5 * p, q_err=np.full(4, 1e3))
     assert f0["M"] == pytest.approx(0.5) and f0["chi2_red"] == pytest.approx(0, abs=1e-12)
     # an outlier with a huge error bar barely moves the weighted fit
     q = 0.5 * p
     q[0] += 5e4
-    fw = loci.fit_line(p, q, q_err=np.array([1e6, 1e3, 1e3, 1e3]))
+    fw = LS.fit_line(p, q, q_err=np.array([1e6, 1e3, 1e3, 1e3]))
     assert fw["M"] == pytest.approx(0.5, rel=1e-3)
 
 

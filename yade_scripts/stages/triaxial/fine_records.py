@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from postprocess.contract import schema
+from postprocess.yieldpoint import curves as CV
 from postprocess.yieldpoint import elastic
 from postprocess.yieldpoint.results import PlateauNotReached
 from yade_scripts.scene.fine import FINE_SERIES, FineProbe, energy_on, friction_dissipation
@@ -25,7 +26,7 @@ from yade_scripts.stages.triaxial import creep
 from yade_scripts.stages.triaxial.schedule import next_fine_strain
 
 #: the fine series kept in memory, from which the elastic limit's curves are converted
-#: (:func:`postprocess.yieldpoint.elastic.fine_curves`, as for a product read afterwards)
+#: (:func:`postprocess.yieldpoint.curves.fine_curves`, as for a product read afterwards)
 KEPT = ("fine_strain", "fine_stress", "fine_friction_dissipation", "fine_sliding_interior", "time")
 
 
@@ -55,7 +56,7 @@ class LiveLimit:
         Parameters
         ----------
         curves : dict
-            The fine records' curves (:data:`postprocess.yieldpoint.elastic.CURVES`: arrays).
+            The fine records' curves (:data:`postprocess.yieldpoint.curves.CURVES`: arrays).
         counting : bool
             The dissipation is still counted (False: the records the measure reads are final).
         creep_rate : float
@@ -69,7 +70,7 @@ class LiveLimit:
         if self.frozen:
             return None
         t0 = time.perf_counter()
-        c = [np.asarray(curves[k], float) for k in elastic.CURVES]
+        c = [np.asarray(curves[k], float) for k in CV.CURVES]
         if not self.passed:
             self.passed = elastic.product_passed(*c, creep_rate=creep_rate)
         found = None
@@ -81,7 +82,7 @@ class LiveLimit:
         return found
 
     def measure(self, c, creep_rate=0.0):
-        """The limit's ε_q on the curves ``c`` (arrays in :data:`~postprocess.yieldpoint.elastic.CURVES`
+        """The limit's ε_q on the curves ``c`` (arrays in :data:`~postprocess.yieldpoint.curves.CURVES`
         order), or None if not found yet."""
         self.measures += 1
         try:
@@ -173,9 +174,9 @@ class FineRecords:
         self.kept["time"].append(t)
 
     def curves(self):
-        """The elastic limit's curves of the records so far (:func:`postprocess.yieldpoint.elastic.fine_curves`)."""
+        """The elastic limit's curves of the records so far (:func:`postprocess.yieldpoint.curves.fine_curves`)."""
         k = self.kept
-        return elastic.fine_curves(k["fine_strain"], k["fine_stress"], k["fine_friction_dissipation"], self.st.L0,
+        return CV.fine_curves(k["fine_strain"], k["fine_stress"], k["fine_friction_dissipation"], self.st.L0,
                                    k["time"], k["fine_sliding_interior"])
 
     def elastic_limit(self):
