@@ -126,12 +126,16 @@ def read_csv_table(path, spec):
     return cols
 
 
+def rows(cols):
+    """The rows of a table of columns ``{name: array}`` as dicts of Python scalars, in order."""
+    n = len(next(iter(cols.values()))) if cols else 0
+    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()} for i in range(n)]
+
+
 def read_rows(path, spec):
     """The rows of a table written by :func:`write_csv_table` (columns ``spec``) as dicts of
     Python scalars, in file order."""
-    t = read_csv_table(path, spec)
-    n = len(t[spec[0].name])
-    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(n)]
+    return rows(read_csv_table(path, spec))
 
 
 def write_csv(tables, stem):

@@ -415,9 +415,7 @@ def write_csv(rows, path):
 
 
 def _runs_rows(stem):
-    t = loci_io.read_csv(stem)["runs"]
-    n = len(next(iter(t.values())))
-    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t.items()} for i in range(n)]
+    return loci_io.rows(loci_io.read_csv(stem)["runs"])
 
 
 def main(argv=None):

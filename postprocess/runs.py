@@ -228,7 +228,7 @@ def fine_records(run):
     _, t, strain = run.series("fine_strain")
     si = run.series("fine_sliding_interior")[2] if run.has("fine_sliding_interior") else None
     return fine_curves(strain, run.series("fine_stress")[2], run.series("fine_friction_dissipation")[2],
-                          run.series("box_size")[2][0], t, si)
+                       run.series("box_size")[2][0], t, si)
 
 
 def find_triaxial(root=RUNS_DIR, pattern=TRIAXIAL_GLOB):

@@ -152,8 +152,7 @@ ILL = "ill-conditioned"
 
 def runs_rows(runs):
     """The LOCI_RUNS columns as row dicts (what :mod:`postprocess.loci_measures` takes)."""
-    n = len(next(iter(runs.values())))
-    return [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in runs.items()} for i in range(n)]
+    return loci_io.rows(runs)
 
 
 def measure_tables(tables, measure):

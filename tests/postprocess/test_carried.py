@@ -53,8 +53,7 @@ def test_a_campaign_built_in_two_parts_gives_the_tables_of_one_build(tmp_path):
 def test_a_run_at_hand_supersedes_its_committed_row_and_errors_are_not_carried(tmp_path):
     _products(tmp_path / "runs", (1, 2))
     t = loci.build(loci.find_triaxial(str(tmp_path / "runs")))
-    rows = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in t["runs"].items()}
-            for i in range(len(t["runs"]["path"]))]
+    rows = loci_io.rows(t["runs"])
     committed = [dict(r, q_Pa=-1.0) for r in rows]     # an older measurement of the same runs
     committed.append(dict(rows[0], status="error", P_Pa=np.nan, seed=7, path="gone.h5"))
     path = str(tmp_path / "committed_runs.csv")

@@ -177,7 +177,7 @@ class FineRecords:
         """The elastic limit's curves of the records so far (:func:`postprocess.yieldpoint.curves.fine_curves`)."""
         k = self.kept
         return CV.fine_curves(k["fine_strain"], k["fine_stress"], k["fine_friction_dissipation"], self.st.L0,
-                                   k["time"], k["fine_sliding_interior"])
+                              k["time"], k["fine_sliding_interior"])
 
     def elastic_limit(self):
         """The product's elastic limit on these curves (:func:`postprocess.yieldpoint.elastic.product_limit`):
