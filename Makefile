@@ -399,13 +399,15 @@ paper: $(SETUP) ## run what is missing of the Fig. 8 campaign (PAPER_TABLE), the
 	@$(MAKE) batch TABLE=$(PAPER_TABLE); status=$$?; $(MAKE) loci && $(MAKE) figures; exit $$status
 
 batch: $(SETUP) ## run TABLE through make, JOBS builds at a time (each prepared state once; finished lines skipped); LINES=3,5-7
-	$(PY) -m yade_scripts.orchestration.runner table $(TABLE) --jobs "$(JOBS)" --make "$(MAKE_COMMAND)" $(if $(LINES),--lines $(LINES))
+	$(PY) -m yade_scripts.orchestration.runner table $(TABLE) --jobs "$(JOBS)" --make "$(MAKE_COMMAND)" $(if $(LINES),--lines $(LINES)) \
+	  $(if $(filter-out 0,$(DRY_RUN)),--dry-run)
 
 # campaigns on a SLURM cluster (yade_scripts/orchestration/slurm.py; README "Running a campaign")
 ##   JOBS     builds at a time for `make batch` (one core each)                  (default 1)
 ##   PARTITION, ACCOUNT, TIME, CPUS, MAX_PARALLEL   sbatch settings of `make slurm`
 ##            (TIME default: from the study's cost model; CPUS 1; MAX_PARALLEL 8)
-##   DRY_RUN  1: `make slurm` prints the estimate and the sbatch scripts, submits nothing
+##   DRY_RUN  1: `make slurm` prints the estimate and the sbatch scripts, submits nothing;
+##            `make batch` prints the builds, runs none
 JOBS         ?= 1
 # a stage's recipe holds its product's lock file (<product>.lock): a campaign and a `make` typed by
 # hand never build one product at once (yade_scripts/orchestration/campaign.py, locked)

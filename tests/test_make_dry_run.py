@@ -93,3 +93,15 @@ def test_a_crystal_is_sheared_as_the_same_file_under_another_name(tmp_path):
     a, b = command(named), command(other)
     assert a == b
     assert "--I 1e-3" in a and "--max-strain" not in a and "--record-strain" not in a
+
+
+def test_batch_dry_run_is_passed_to_the_runner():
+    """``make batch DRY_RUN=1`` prints the builds and runs none, as ``make slurm DRY_RUN=1`` does
+    (the variable was ignored and a campaign of hours started)."""
+    r = _make_n("batch", "TABLE=tests/campaign/tiny.table", "DRY_RUN=1")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.replace("\\\n", " ").splitlines()  # a recipe's continuation lines, joined
+    runner = [ln for ln in lines if "orchestration.runner table" in ln]
+    assert runner and all("--dry-run" in ln for ln in runner), r.stdout
+    r = _make_n("batch", "TABLE=tests/campaign/tiny.table", "DRY_RUN=0")
+    assert "--dry-run" not in r.stdout
