@@ -742,3 +742,15 @@ def test_campaign_rows_come_from_finished_products_of_todays_protocol(tmp_path):
     K.write_table(rows, str(table))
     back = [r for r in K.read_table(str(table)) if r["stage"] == "prepare" and r["protocol"] == "campaign"]
     assert back[-1]["command"] == "compress --ratio -0.4,x"   # a comma, quoted
+
+
+def test_campaign_rows_replace_or_join_the_tables_own():
+    """``--from-runs`` replaces the campaign rows; ``--add`` keeps them and adds the new ones,
+    a measurement already in the table (the same product read again) kept once."""
+    study = {"stage": "shear", "N": "2000", "protocol": "study", "wall_s": "10.0", "command": "make study"}
+    old = {"stage": "prepare", "N": "2000", "protocol": "campaign", "preparation": "aniso/aniso-dense",
+           "particle_steps": "176886000", "wall_s": "699.2", "command": "compress"}
+    again = dict(old, particle_steps=176886000, command="compress, elsewhere")   # as rows_from_runs gives it
+    big = dict(old, N=8000, particle_steps=900000000, wall_s="1800.0")
+    assert K.with_campaign_rows([study, old], [again, big]) == [study, again, big]
+    assert K.with_campaign_rows([study, old], [again, big, big], add=True) == [study, old, big]

@@ -8,7 +8,8 @@ module; its header says where each row comes from):
   is ``study`` (the study's products, ``make study``: a step confinement, no slow start;
   ``make cost-table`` rewrites them from its report) or ``campaign`` (finished products of
   today's default protocol, the ramped consolidation and the slow start, found under a
-  ``RUNS`` directory: ``make cost-table COST_RUNS=runs``);
+  ``RUNS`` directory: ``make cost-table COST_RUNS=runs``, which replaces them, or beside
+  them with ``--add``);
 * ``prepare`` rows — settle + compress of one prepared state, named ``<packing>/<product>``
   (``aniso/handover``, ``aniso/aniso-dense``, ``iso/iso-loose``: the product a named
   preparation makes, :mod:`yade_scripts.core.preparations`), as ``make prep-bench`` measured
@@ -292,6 +293,20 @@ def rows_from_runs(roots):
     return list(unique.values())
 
 
+def with_campaign_rows(rows, new, add=False):
+    """The table ``rows`` with the campaign rows ``new`` in place of its own (``add``: beside
+    them, a row measured twice kept once). Runs do not outlive their machine while the table
+    does, so a campaign measured in parts adds each part's rows."""
+    kept = [r for r in rows if r.get("protocol") != "campaign" or add]
+    seen = {_measurement(r) for r in kept}
+    return kept + [r for r in new if _measurement(r) not in seen and not seen.add(_measurement(r))]
+
+
+def _measurement(row):
+    """A row's identity: every column but its command, as the table writes it."""
+    return tuple(str(row.get(c) if row.get(c) is not None else "") for c in COLUMNS if c != "command")
+
+
 def set_prepare_row(N, model, particle_steps, seconds, command, path=TABLE):
     """Replace the table's ``bench`` prepare row of (N, model) by a new measurement (``make prep-bench``)."""
     rows = [r for r in read_table(path) if not (r["stage"] == "prepare" and int(r["N"]) == N and r["model"] == model
@@ -335,6 +350,8 @@ def main(argv=None):
     ap.add_argument("--from-study", metavar="STUDY_JSON", help="the study's report: its rows replace the study rows")
     ap.add_argument("--from-runs", nargs="+", metavar="RUNS", default=[],
                     help="directories of finished products: their rows replace the campaign rows")
+    ap.add_argument("--add", action="store_true",
+                    help="add the rows of --from-runs to the campaign rows instead of replacing them")
     a = ap.parse_args(argv)
     if not a.from_study and not a.from_runs:
         ap.error("give --from-study STUDY_JSON, --from-runs RUNS ..., or both")
@@ -347,7 +364,7 @@ def main(argv=None):
                                                         or (r.get("protocol") or "study") != "study"]
     if a.from_runs:
         new = rows_from_runs(a.from_runs)
-        rows = [r for r in rows if r.get("protocol") != "campaign"] + new
+        rows = with_campaign_rows(rows, new, a.add)
         print(f"cost: {sum(r['stage'] == 'shear' for r in new)} shear and {sum(r['stage'] == 'prepare' for r in new)} "
               f"prepare rows from {', '.join(a.from_runs)}")
     write_table(rows)
