@@ -430,8 +430,9 @@ slurm: $(SETUP) ## submit TABLE to SLURM: an array of prepared states, then an a
 status: $(SETUP) ## every line of TABLE: done (q/p) / running (ε_q, q/p live) / failed (reason, log) / pending
 	@$(PY) -m yade_scripts.orchestration.campaign status $(TABLE) $(if $(LINES),--lines $(LINES))
 
-cost-table: $(SETUP) ## refit the cost model (yade_scripts/orchestration/cost_table.csv): its study rows from the study's report, its campaign rows from the finished products under COST_RUNS (default RUNS)
-	$(PY) -m yade_scripts.orchestration.cost --from-study docs/study/study.json --from-runs $(or $(COST_RUNS),$(RUNS))
+cost-table: $(SETUP) ## refit the cost model (yade_scripts/orchestration/cost_table.csv): its study rows from the study's report, its campaign rows from the finished products under COST_RUNS (default RUNS); COST_ADD=1 adds them to the table's
+	$(PY) -m yade_scripts.orchestration.cost --from-study docs/study/study.json --from-runs $(or $(COST_RUNS),$(RUNS)) \
+	  $(if $(filter-out 0,$(COST_ADD)),--add)
 
 campaign-bench: $(SETUP) ## two shear lines at N = 2000, 4000: JOBS=2 (1 thread each) vs JOBS=1 with 2 OpenMP threads
 	$(PY) benchmarks/bench_campaign.py

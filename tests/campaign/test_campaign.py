@@ -424,7 +424,7 @@ def test_cost_fit_recovers_a_power_law():
                                      particle_steps=ps, wall_s=ps / rate * np.exp(rng.normal(0, 1e-9))))
     m = K.fit(recs)
     # no campaign rows: their protocol's terms are zero, and the study's protocol prices a line
-    np.testing.assert_allclose(m.steps_coef, [1.0, 1.5, 0.1, -1.0, np.log(2.0), 0.0], atol=1e-9)
+    np.testing.assert_allclose(m.steps_coef, [1.0, 1.5, 0.1, -1.0, np.log(2.0), 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(m.rate_coef, [np.log(3e6), -0.3, np.log(1.5), 0.0], atol=1e-9)
     assert m.protocol == "study" and any("protocol" in c for c in m.caveats(2000, 8e5, 1e-3))
     assert m.sigma < 1e-8
@@ -451,8 +451,29 @@ def test_cost_fit_prices_todays_protocol_from_its_own_rows():
     m = K.fit(recs)
     assert m.protocols == ("study", "campaign") and m.protocol == "campaign"
     assert m.steps_coef[5] == pytest.approx(np.log(1.8)) and m.rate_coef[3] == pytest.approx(np.log(0.6))
+    assert m.steps_coef[6] == pytest.approx(0.0, abs=1e-9)   # rows at one N: no N exponent of its own
     assert m.shear_seconds(4000, 1e5, 1e-2) == pytest.approx(3.0 * study.shear_seconds(4000, 1e5, 1e-2))
     assert not any("protocol" in c for c in m.caveats(2000, 8e5, 1e-3))
+
+
+def test_the_campaign_protocol_has_its_own_N_exponent_once_measured_at_two_N():
+    """Campaign rows at N = 2000 and 8000 whose particle-steps grow as N^1.1 while the study's
+    grow as N^1.5: the fit recovers both, prices the campaign's N = 8000 line from its own rows and
+    leaves the study's prediction where the study rows put it."""
+    recs = [dict(N=N, P=P, inertial_number=I, model="hertz", particle_steps=2.0 * N ** 1.5 / I,
+                 wall_s=2.0 * N ** 1.5 / I / 1e5)
+            for N in (500, 1000, 2000, 4000, 8000) for P in (1e5, 8e5, 5e6) for I in (1e-3, 1e-2)]
+    study = K.fit(recs)
+    for N in (2000, 8000):
+        for P in (1e5, 8e5):
+            ps = 1.8 * 2.0 * 2000 ** 1.5 * (N / 2000) ** 1.1 * 1e3
+            recs.append(dict(N=N, P=P, inertial_number=1e-3, model="hertz", protocol="campaign",
+                             particle_steps=ps, wall_s=ps / 1e5))
+    m = K.fit(recs)
+    b, g = m.steps_coef[1], m.steps_coef[6]
+    assert b == pytest.approx(1.5) and b + g == pytest.approx(1.1)
+    assert m.particle_steps(8000, 8e5, 1e-3) == pytest.approx(1.8 * 2.0 * 2000 ** 1.5 * 4 ** 1.1 * 1e3)
+    assert m.shear_seconds(8000, 8e5, 1e-3, protocol="study") == pytest.approx(study.shear_seconds(8000, 8e5, 1e-3))
 
 
 def test_a_preparation_is_priced_from_its_own_rows_then_its_route_then_the_default():
@@ -478,7 +499,7 @@ def test_a_preparation_is_priced_from_its_own_rows_then_its_route_then_the_defau
 
 def test_cost_model_of_the_study_and_the_campaigns():
     m = K.load()
-    a, b, c, d, e, f = m.steps_coef
+    a, b, c, d, e, f, g = m.steps_coef
     # steps to the plateau ∝ 1/I (a fixed strain at a rate ∝ I); particle-steps grow faster than N
     assert -1.2 < d < -0.6 and 1.2 < b < 2.0
     assert e > 0  # the linear model's smaller time step costs more steps

@@ -18,11 +18,15 @@ module; its header says where each row comes from):
 
 On the shear rows this module fits, by least squares in logarithms,
 
-    ln(particle-steps) = a + b ln N + c ln(P / 1 Pa) + d ln I + e [model = linear] + f [campaign]
+    ln(particle-steps) = a + b ln N + c ln(P / 1 Pa) + d ln I + e [model = linear]
+                         + (f + g ln(N / N_ref)) [campaign]
     ln(particle-steps per second) = r + s ln N + t [model = linear] + u [campaign]
 
-and predicts a shear's seconds as their ratio, for the campaign protocol once it has rows
-(the N, P and I exponents come from the study's wider range). The residual SD σ of the two
+with N_ref = :data:`N_REF`, and predicts a shear's seconds as their ratio, for the campaign
+protocol once it has rows (the P and I exponents come from the study's wider range). The
+campaign's particle-steps have their own N exponent, b + g, once it has rows at two N: its
+steps hardly grow with N (measured: particle-steps ∝ N^1.14 over N = 2000–8000), where the
+study's, a step confinement and a stop at the plateau, grow as N^1.5. The residual SD σ of the two
 fits together sets the margin of a SLURM time limit: exp(3σ) times the prediction, at least
 :data:`MIN_LIMIT_S`. A preparation is priced from the mean of its measured rows of its model
 at the nearest N, scaled ∝ N^b.
@@ -64,6 +68,8 @@ COLUMNS = ("stage", "N", "P_Pa", "inertial_number", "model", "protocol", "prepar
            "command")
 #: the shear rows' protocols: the study's (step confinement) and today's default (ramp, slow start)
 PROTOCOLS = ("study", "campaign")
+#: the N the campaign protocol's own terms are taken at (its rows' N; g vanishes there)
+N_REF = 2000.0
 #: the preparation a prepare row without one measured (``make prep-bench``: the default)
 DEFAULT_PREPARATION = "aniso/handover"
 
@@ -85,7 +91,7 @@ def _route(key):
 class CostModel:
     """The fitted model (see the module docstring). Coefficients in natural logarithms."""
 
-    steps_coef: np.ndarray      # a, b, c, d, e, f
+    steps_coef: np.ndarray      # a, b, c, d, e, f, g
     rate_coef: np.ndarray       # r, s, t, u
     sigma: float                # residual SD of ln(seconds)
     n_records: int
@@ -100,9 +106,9 @@ class CostModel:
 
     def particle_steps(self, N, P, I, model="hertz", protocol=None):
         """Predicted particle-steps of one shear stage (at :attr:`protocol` unless given)."""
-        a, b, c, d, e, f = self.steps_coef
+        a, b, c, d, e, f, g = self.steps_coef
         return math.exp(a + b * math.log(N) + c * math.log(P) + d * math.log(I) + e * (model == "linear")
-                        + f * ((protocol or self.protocol) == "campaign"))
+                        + (f + g * math.log(N / N_REF)) * ((protocol or self.protocol) == "campaign"))
 
     def rate(self, N, model="hertz", protocol=None):
         """Predicted particle-steps per second of one core (at :attr:`protocol` unless given)."""
@@ -183,8 +189,8 @@ def fit(records, prepare=()):
     camp = np.array([r.get("protocol", "study") == "campaign" for r in records], float)
     ps = np.array([r["particle_steps"] for r in records], float)
     wall = np.array([r["wall_s"] for r in records], float)
-    X = np.column_stack([np.ones_like(N), np.log(N), np.log(P), np.log(I), lin, camp])
-    cs, *_ = np.linalg.lstsq(X, np.log(ps), rcond=None)     # a protocol without rows: f = u = 0
+    X = np.column_stack([np.ones_like(N), np.log(N), np.log(P), np.log(I), lin, camp, camp * np.log(N / N_REF)])
+    cs, *_ = np.linalg.lstsq(X, np.log(ps), rcond=None)     # a protocol without rows: f = g = u = 0; at one N, g = 0
     Xr = np.column_stack([np.ones_like(N), np.log(N), lin, camp])
     cr, *_ = np.linalg.lstsq(Xr, np.log(ps / wall), rcond=None)
     resid = np.log(wall) - (X @ cs - Xr @ cr)

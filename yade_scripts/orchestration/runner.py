@@ -538,12 +538,12 @@ def run_table(table, jobs="1", lines=None, dry_run=False, make="make"):
         print(f"runner: {e}", file=sys.stderr)
         print("runner: nothing was run", file=sys.stderr)
         return 2
-    if dry_run or make_dry_run():
-        print_plan(camp, make)
-        return 0
     print(f"runner: {table}: {len(camp.lines)} line(s), {len(camp.states)} prepared state(s), "
           f"JOBS={jobs}", flush=True)
     print(f"runner: {estimate_line(camp, jobs)}", flush=True)
+    if dry_run or make_dry_run():
+        print_plan(camp, make)
+        return 0
     sts, stopped = run(camp, jobs, make, log=lambda m: print(m, flush=True))
     print(C.format_states(camp, sts), flush=True)
     if stopped:
