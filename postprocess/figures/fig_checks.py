@@ -3,7 +3,8 @@
 The paper's claim is tested at N = 2000 with Hertz–Mindlin contacts (fig_corners); its DEM
 used 16 000 spheres and spring–dashpot contacts. Panels, each q/p at the elastic limit
 against p (log axis) of the two dense corner states, with the power law q = q_ref (p/p_ref)^b
-fitted to the points and b with its 95 % interval in the legend:
+fitted to the points and b with its 95 % interval in the legend. A panel with a setting of
+one seed says so in its title: its intervals are the within-run errors, without seed scatter.
 
 (a) the size: N = 2000 (filled, solid) against the largest other N (open, dashed);
 (b) the law: Hertz–Mindlin (filled, solid) against the linear spring (open, dashed).
@@ -78,6 +79,12 @@ def _panel(ax, pts, cur, found, where, pp):
     style.place_legend(ax, handles, labels, fontsize=5.5, handlelength=2.4, handler_map=fig8.HM, inside=())
 
 
+def _one_seed(pts, found):
+    """The panel title's warning when a setting has one seed: its intervals are within-run only."""
+    seeds = [max(int(pts["n_seeds"][i]) for i in idx) for _, *both in found for _, idx in both]
+    return ", one seed: within-run intervals" if min(seeds) == 1 else ""
+
+
 def make_figure(tables):
     """The panels of the checks that have data, from loci tables (:func:`fig8.load_tables`).
 
@@ -98,7 +105,7 @@ def make_figure(tables):
     axes[-1].set_xlabel(style.P_LABEL + " (log)")     # before the legends, which go under it
     for ax, (name, where, found), letter in zip(axes, checks, "ab"):
         _panel(ax, pts, cur, found, where, pp)
-        ax.set_title(f"({letter}) {name}", loc="left", fontsize=7, pad=2)
+        ax.set_title(f"({letter}) {name}{_one_seed(pts, found)}", loc="left", fontsize=7, pad=2)
     style.add_note(fig, CAPTION)
     return fig
 

@@ -83,14 +83,14 @@ def test_fabric_needs_two_states_of_the_series():
         fig_fabric.make_figure(tables)
 
 
-def check_tables(with_size=True, with_law=True):
-    """The corners, plus the dense pair at N = 8000 (three pressures, b 0.7 and 0.9) and under the
-    linear law (b 0.75 and 0.95)."""
+def check_tables(with_size=True, with_law=True, size_seeds=2):
+    """The corners, plus the dense pair at N = 8000 (three pressures, b 0.7 and 0.9; ``size_seeds``
+    seeds) and under the linear law (b 0.75 and 0.95)."""
     rng = np.random.default_rng(9)
     extra = []
     for (pk, end), b8, bl in ((("aniso", "aniso-dense"), 0.7, 0.75), (("iso", "handover"), 0.9, 0.95)):
         if with_size:
-            extra += [dict(r, N=8000) for r in _state(pk, end, b8, 0.02, 0.636, rng, seeds=2)
+            extra += [dict(r, N=8000) for r in _state(pk, end, b8, 0.02, 0.636, rng, seeds=size_seeds)
                       if r["P_Pa"] in (1e5, 8e5, 5e6)]
         if with_law:
             extra += [dict(r, model="linear") for r in _state(pk, end, bl, 0.02, 0.636, rng)]
@@ -112,7 +112,12 @@ def test_checks_set_each_dense_state_against_its_other_size_and_law():
     plt.close(fig)
     one = fig_checks.make_figure(check_tables(with_law=False))
     assert len([a for a in one.axes if a.get_ylabel()]) == 1 and "size" in one.axes[0].get_title(loc="left")
+    assert "one seed" not in one.axes[0].get_title(loc="left")
     plt.close(one)
+    # N = 8000 on one seed: its intervals hold no seed scatter, and the panel says so
+    single = fig_checks.make_figure(check_tables(with_law=False, size_seeds=1))
+    assert "one seed: within-run intervals" in single.axes[0].get_title(loc="left")
+    plt.close(single)
     # one linear run at one pressure is no locus to set beside the Hertz one
     tables, rows = corner_tables()
     lone = [dict(r, model="linear") for r in rows if r["P_Pa"] == 8e5 and r["compaction_end"] == "aniso-dense"]
