@@ -26,10 +26,10 @@ with N_ref = :data:`N_REF`, and predicts a shear's seconds as their ratio, for t
 protocol once it has rows (the P and I exponents come from the study's wider range). The
 campaign's particle-steps have their own N exponent, b + g, once it has rows at two N: its
 steps hardly grow with N (measured: particle-steps ∝ N^1.14 over N = 2000–8000), where the
-study's, a step confinement and a stop at the plateau, grow as N^1.5. The residual SD σ of the two
-fits together sets the margin of a SLURM time limit: exp(3σ) times the prediction, at least
-:data:`MIN_LIMIT_S`. A preparation is priced from the mean of its measured rows of its model
-at the nearest N, scaled ∝ N^b.
+study's, a step confinement and a stop at the plateau, grow as N^1.5. The residual SD σ of
+the two fits together sets the margin of a SLURM time limit: exp(3σ) times the prediction, at
+least :data:`MIN_LIMIT_S`. A preparation is priced from the mean of its measured rows of its
+model at the nearest N, scaled ∝ N^b.
 
 Not measured, and said so wherever it is used (:meth:`CostModel.caveats`):
 
@@ -303,9 +303,13 @@ def with_campaign_rows(rows, new, add=False):
     """The table ``rows`` with the campaign rows ``new`` in place of its own (``add``: beside
     them, a row measured twice kept once). Runs do not outlive their machine while the table
     does, so a campaign measured in parts adds each part's rows."""
-    kept = [r for r in rows if r.get("protocol") != "campaign" or add]
-    seen = {_measurement(r) for r in kept}
-    return kept + [r for r in new if _measurement(r) not in seen and not seen.add(_measurement(r))]
+    out = [r for r in rows if r.get("protocol") != "campaign" or add]
+    seen = {_measurement(r) for r in out}
+    for r in new:
+        if _measurement(r) not in seen:
+            seen.add(_measurement(r))
+            out.append(r)
+    return out
 
 
 def _measurement(row):
