@@ -21,6 +21,9 @@ if target == "triaxial":
 if "STUDY_OUT" in kv:   # a setting of the study (the Makefile's $(STUDY_OUT) rule)
     target, path = "triaxial", kv["STUDY_OUT"]
 t0 = time.time()
+if os.environ.get("FAKE_STARTED"):   # a test that waits for its builds to have begun
+    with open(os.environ["FAKE_STARTED"], "a") as fh:
+        fh.write(path + "\n")
 time.sleep(float(os.environ.get("FAKE_SECONDS", "0.6")))
 if target == "triaxial" and kv["P"] == os.environ.get("FAKE_FAIL_P"):
     print("triaxial: UNSTABLE: kinetic energy grew 1e6x in 100 steps", file=sys.stderr)

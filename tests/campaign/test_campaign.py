@@ -634,14 +634,17 @@ def test_local_cluster_says_why_it_cannot_start(tmp_path, monkeypatch):
 
 def test_runner_stopped_by_sigterm_stops_its_builds_and_reruns(fake_make, in_tmp):
     import signal
-    env = dict(os.environ, FAKE_SECONDS="30", PYTHONPATH=ROOT)
+    started = in_tmp / "started"
+    env = dict(os.environ, FAKE_SECONDS="30", PYTHONPATH=ROOT, FAKE_STARTED=str(started))
     p = subprocess.Popen([PY, "-m", "yade_scripts.orchestration.runner", "table", TINY, "--jobs", "2", "--make", fake_make],
                          cwd=in_tmp, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t0 = time.monotonic()
-    # both packings building (JOBS=2): every line then has a build to be stopped in
-    while sum(f.endswith(".lock") for _, _, fs in os.walk(in_tmp / "runs") for f in fs) < 2:
-        assert time.monotonic() - t0 < 20 and p.poll() is None
+    # both packings' builds begun (JOBS=2): every line then has a build to be stopped in. Their
+    # locks alone are not enough: on a loaded host SIGTERM then came before the second make began
+    while not started.exists() or len(started.read_text().splitlines()) < 2:
+        assert time.monotonic() - t0 < 60 and p.poll() is None
         time.sleep(0.1)
+    t0 = time.monotonic()   # the builds sleep 30 s from before now
     p.send_signal(signal.SIGTERM)
     try:
         out = p.communicate(timeout=20)[0]
