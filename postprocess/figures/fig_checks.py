@@ -80,9 +80,10 @@ def _panel(ax, pts, cur, found, where, pp):
 
 
 def _one_seed(pts, found):
-    """The panel title's warning when a setting has one seed: its intervals are within-run only."""
-    seeds = [max(int(pts["n_seeds"][i]) for i in idx) for _, *both in found for _, idx in both]
-    return ", one seed: within-run intervals" if min(seeds) == 1 else ""
+    """The panel title's warning naming the states with a setting of one seed: their intervals
+    are within-run only."""
+    names = [name for name, *both in found if min(max(int(pts["n_seeds"][i]) for i in idx) for _, idx in both) == 1]
+    return f"; {', '.join(names)} on one seed: within-run intervals" if names else ""
 
 
 def make_figure(tables):

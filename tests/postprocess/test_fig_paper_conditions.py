@@ -116,7 +116,7 @@ def test_checks_set_each_dense_state_against_its_other_size_and_law():
     plt.close(one)
     # N = 8000 on one seed: its intervals hold no seed scatter, and the panel says so
     single = fig_checks.make_figure(check_tables(with_law=False, size_seeds=1))
-    assert "one seed: within-run intervals" in single.axes[0].get_title(loc="left")
+    assert "aniso-dense, iso-dense on one seed: within-run intervals" in single.axes[0].get_title(loc="left")
     plt.close(single)
     # one linear run at one pressure is no locus to set beside the Hertz one
     tables, rows = corner_tables()
