@@ -293,28 +293,32 @@ def rows_from_runs(roots):
             row = got and (_shear_row(*got) if base.startswith("triax_P") else _prepare_row(path, *got))
             if row:
                 rows.append(row)
-    unique = {}   # a copied product is one measurement
-    for r in rows:
-        unique.setdefault(tuple(r.get(c) for c in COLUMNS if c != "command"), r)
-    return list(unique.values())
+    return _new_measurements(rows)   # a copied product is one measurement
 
 
 def with_campaign_rows(rows, new, add=False):
     """The table ``rows`` with the campaign rows ``new`` in place of its own (``add``: beside
     them, a row measured twice kept once). Runs do not outlive their machine while the table
     does, so a campaign measured in parts adds each part's rows."""
-    out = [r for r in rows if r.get("protocol") != "campaign" or add]
-    seen = {_measurement(r) for r in out}
-    for r in new:
-        if _measurement(r) not in seen:
-            seen.add(_measurement(r))
-            out.append(r)
-    return out
+    kept = [r for r in rows if r.get("protocol") != "campaign" or add]
+    return kept + _new_measurements(new, kept)
 
 
 def _measurement(row):
     """A row's identity: every column but its command, as the table writes it."""
     return tuple(str(row.get(c) if row.get(c) is not None else "") for c in COLUMNS if c != "command")
+
+
+def _new_measurements(rows, known=()):
+    """``rows`` without those whose measurement (:func:`_measurement`) is in ``known`` or repeats
+    an earlier one, in their order."""
+    seen = {_measurement(r) for r in known}
+    out = []
+    for r in rows:
+        if _measurement(r) not in seen:
+            seen.add(_measurement(r))
+            out.append(r)
+    return out
 
 
 def set_prepare_row(N, model, particle_steps, seconds, command, path=TABLE):
