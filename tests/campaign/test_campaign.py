@@ -49,16 +49,16 @@ def test_graph_of_a_table_shares_prepared_states(in_tmp):
     assert a.state is b.state and a.state is not c.state       # lines 3, 4: one aniso state
     run = layout.Run("aniso", 200, 1, "hertz")
     assert a.state.product == run.compressed()
-    assert a.node.product == run.triaxial(800e3, 1e-2) and b.node.product == run.triaxial(500e3, 1e-2)
+    assert a.node.product == run.triaxial(800e3, 5e-3) and b.node.product == run.triaxial(500e3, 5e-3)
     assert [n.product for n in camp.chain(a.node)] == [run.packing_file(), run.settled(), run.compressed(),
-                                                       run.triaxial(800e3, 1e-2)]
+                                                       run.triaxial(800e3, 5e-3)]
     # every node comes after the nodes it reads
     order = list(camp.nodes)
     assert all(order.index(d.product) < order.index(n.product) for n in camp.nodes.values() for d in n.deps)
     # the shared state is wanted by both lines; the line's make call keeps its inputs as they are
     assert a.state.lines == [3, 4]
     assert "-o" in a.node.make_args and run.compressed() in a.node.make_args
-    assert a.node.make_args[-6:] == ["P=800", "I=1e-2", "PACKING=aniso", "N=200", "SEED=1", "MODEL=hertz"]
+    assert a.node.make_args[-6:] == ["P=800", "I=5e-3", "PACKING=aniso", "N=200", "SEED=1", "MODEL=hertz"]
 
 
 def test_lines_subset_and_errors_before_any_work(in_tmp):

@@ -1,6 +1,6 @@
 """Campaigns for real (YADE): a local runner killed and rerun, and a SLURM cluster running the arrays.
 
-Both run ``tests/campaign/tiny.table`` (N = 200, Hertz–Mindlin, I = 1e-2: three lines, two of
+Both run ``tests/campaign/tiny.table`` (N = 200, Hertz–Mindlin, I = 5e-3: three lines, two of
 them sharing one prepared state) in their own laboratory folder, and their loci must be the
 same numbers: the runs are deterministic with one OpenMP thread, whichever runner ran them and
 whether or not a run was killed and resumed on the way.
@@ -23,7 +23,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TABLE = "tests/campaign/tiny.table"
 #: a laboratory links docs/ to this checkout (tests/campaign/labs.py), so its `make loci` writes
 #: the figures' tables into a folder of its own, not over the checkout's committed ones
-LOCI = ["make", "-s", "loci", "FIG_TABLES=figure-tables", "INCLUDE_UNTESTED=1"]   # N = 200, I = 1e-2: outside the tested ranges
+LOCI = ["make", "-s", "loci", "FIG_TABLES=figure-tables", "INCLUDE_UNTESTED=1"]   # N = 200, I = 5e-3: outside the tested ranges
 #: the checkout's committed figure tables before any laboratory ran (what they must leave alone)
 FIG_DIR = os.path.join(os.path.dirname(os.path.dirname(HERE)), "docs", "figures")
 
@@ -99,8 +99,8 @@ def killed_lab(tmp_path_factory):
             # near its end may finish between this look and the kill; a shear stops at the
             # earliest at its 40th record, ε_q = 0.04), and not while the other
             # job prepares a state (a line sheared from a resumed preparation is no fresh line
-            # left to compare digit for digit). A shear of 200 spheres at I = 1e-2 crosses that
-            # window in about a second: the look reads the live .part files alone (make status
+            # left to compare digit for digit). A shear of 200 spheres at I = 5e-3 crosses that
+            # window in about two seconds: the look reads the live .part files alone (make status
             # reads every product, 0.3 s a look)
             preparing = any(os.path.exists(n.product + ".part") for n in camp.nodes.values()
                             if n.kind != "triaxial")
