@@ -768,6 +768,15 @@ def test_campaign_rows_come_from_finished_products_of_todays_protocol(tmp_path):
     assert back[-1]["command"] == "compress --ratio -0.4,x"   # a comma, quoted
 
 
+def test_add_without_runs_is_a_usage_error(capsys):
+    """``--add`` with ``--from-study`` alone would be ignored: refused, naming both options,
+    before the table is read or written."""
+    with pytest.raises(SystemExit) as e:
+        K.main(["--from-study", "no-such-study.json", "--add"])
+    assert e.value.code == 2
+    assert "--add adds the rows of --from-runs" in capsys.readouterr().err
+
+
 def test_campaign_rows_replace_or_join_the_tables_own():
     """``--from-runs`` replaces the campaign rows; ``--add`` keeps them and adds the new ones,
     a measurement already in the table (the same product read again) kept once."""

@@ -369,6 +369,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if not a.from_study and not a.from_runs:
         ap.error("give --from-study STUDY_JSON, --from-runs RUNS ..., or both")
+    if a.add and not a.from_runs:
+        ap.error("--add adds the rows of --from-runs: give --from-runs RUNS ... (the study rows are always replaced)")
     for d in a.from_runs:
         if not os.path.isdir(d):
             ap.error(f"--from-runs: {d} is not a directory (COST_RUNS= names directories of run products)")
