@@ -93,8 +93,9 @@ def test_the_cli_prints_every_state(chain, capsys):
 
 @pytest.mark.slow
 def test_an_interrupted_shear_keeps_its_states_over_the_resume(chain, tmp_path):
-    """SIGTERM late in the shear (a checkpoint with the kept peak in its meta), rerun: the product
-    still holds its states, the peak is its record of the largest q/p, and every measure agrees."""
+    """SIGTERM in the shear, past its elastic limit and before its peak (a checkpoint with the
+    peak so far in its meta), rerun: the product still holds its states, the peak is its record
+    of the largest q/p, and every measure agrees."""
     import os
     import re
     import signal
@@ -106,14 +107,15 @@ def test_an_interrupted_shear_keeps_its_states_over_the_resume(chain, tmp_path):
     cmd = [sys.executable, "-m", "yade_scripts.stages.triaxial", "--compressed", chain["compressed"], "--P-kPa", "800",
            "--I", "1e-3", "--max-strain", "0.03", "--record-strain", "5e-4", "--out", out, "--progress-seconds", "1"]
     p = subprocess.Popen(cmd, env=env, cwd=root, stderr=subprocess.PIPE, text=True)
+    # this 250-sphere shear peaks near ε_q = 0.014 and stops on its plateau soon after: ε_q 0.005
+    # is past the elastic limit (4e-4) and a few progress lines (one a second) before the end
     for line in p.stderr:
         m = re.search(r"ε_q=([0-9.]+)", line)
-        if m and float(m.group(1)) >= 0.015 and os.path.exists(out + ".part"):
+        if m and float(m.group(1)) >= 0.005 and os.path.exists(out + ".part"):
             break
     p.send_signal(signal.SIGTERM)
     p.communicate(timeout=300)
-    if p.returncode == 0:
-        pytest.skip("the shear ended before it could be interrupted")
+    assert p.returncode != 0, "the shear ended before it was interrupted: nothing was resumed"
     subprocess.run(cmd + ["--progress-seconds", "60"], env=env, cwd=root, check=True, capture_output=True)
     with Product(out) as prod:
         assert prod.summary["resumed_at_steps"].size == 1
