@@ -25,11 +25,11 @@ On the shear rows this module fits, by least squares in logarithms,
 with N_ref = :data:`N_REF`, and predicts a shear's seconds as their ratio, for the campaign
 protocol once it has rows (the P and I exponents come from the study's wider range). The
 campaign's particle-steps have their own N exponent, b + g, once it has rows at two N: its
-steps hardly grow with N (measured: particle-steps ∝ N^1.14 over N = 2000–8000), where the
-study's, a step confinement and a stop at the plateau, grow as N^1.5. The residual SD σ of
-the two fits together sets the margin of a SLURM time limit: exp(3σ) times the prediction, at
-least :data:`MIN_LIMIT_S`. A preparation is priced from the mean of its measured rows of its
-model at the nearest N, scaled ∝ N^b.
+steps hardly grow with N (its fitted exponent, about 1.1 over N = 2000–8000, is in
+docs/campaigns.md), where the study's, a step confinement and a stop at the plateau, grow as
+N^1.5. The residual SD σ of the two fits together sets the margin of a SLURM time limit:
+exp(3σ) times the prediction, at least :data:`MIN_LIMIT_S`. A preparation is priced from the
+mean of its measured rows of its model at the nearest N, scaled ∝ N^b.
 
 Not measured, and said so wherever it is used (:meth:`CostModel.caveats`):
 
@@ -315,8 +315,9 @@ def _new_measurements(rows, known=()):
     seen = {_measurement(r) for r in known}
     out = []
     for r in rows:
-        if _measurement(r) not in seen:
-            seen.add(_measurement(r))
+        key = _measurement(r)
+        if key not in seen:
+            seen.add(key)
             out.append(r)
     return out
 
