@@ -129,6 +129,27 @@ def test_the_isotropization_friction_is_the_materials_unless_set_and_in_its_rang
         CompressConfig("s.h5", "c.h5", preparation="aniso-dense", iso_mu=1.5).validate()
 
 
+def test_the_strain_routes_throttle_is_the_models_unless_set():
+    """The linear law's densification is capped at 150 kPa with a 0.02 floor, so that it ends below
+    the 200 kPa hand-over and the isotropization loads instead of unloading (docs/contact-law.md);
+    Hertz keeps 300 kPa and 0.1; an explicit value wins, on the command line too."""
+    from yade_scripts.stages.compress import cli
+    lin = CompressConfig("s.h5", "c.h5", model="linear", preparation="aniso-dense").validate()
+    assert (lin.strain_p_cap, lin.strain_throttle_min) == (150e3, 0.02)
+    hz = CompressConfig("s.h5", "c.h5", model="hertz", preparation="aniso-dense").validate()
+    assert (hz.strain_p_cap, hz.strain_throttle_min) == (300e3, 0.1)
+    own = CompressConfig("s.h5", "c.h5", model="linear", preparation="series-r0", strain_p_cap=250e3,
+                         strain_throttle_min=0.1).validate()
+    assert (own.strain_p_cap, own.strain_throttle_min) == (250e3, 0.1)
+    ap = cli.argparse.ArgumentParser()
+    cli.add_arguments(ap)
+    args = ["--settled", "s.h5", "--out", "c.h5", "--preparation", "aniso-dense", "--model"]
+    assert cli.config(ap.parse_args(args + ["linear"])).strain_p_cap == 150e3
+    assert cli.config(ap.parse_args(args + ["hertz", "--strain-p-cap-kPa", "150"])).strain_p_cap == 150e3
+    with pytest.raises(ParameterError, match="strain_throttle_min=0.001"):
+        cli.config(ap.parse_args(args + ["linear", "--strain-throttle-min", "0.001"]))
+
+
 def test_compress_command_line_refuses_a_bad_preparation_without_yade(tmp_path):
     code = ("import sys; from yade_scripts.stages.compress.cli import main\n"
             "rc = main(['--settled', 'x.h5', '--out', sys.argv[1], '--preparation', 'fast'])\n"

@@ -111,6 +111,12 @@ class ContactModel:
     compaction_end : str
         How its isotropic compaction ends unless told (``"walls"`` or ``"servo"``): the
         frictionless linear assembly below isostaticity unjams at fixed volume (docs/compress.md).
+    strain_p_cap, strain_throttle_min : float
+        The strain route's densification throttle unless told, max(floor, 1 − p/cap) [Pa, 1]
+        (:mod:`yade_scripts.stages.compress.strain`): the linear law's densification must end
+        below the 200 kPa hand-over, so that the isotropization loads the walls instead of
+        unloading them and the fabric survives (150 kPa, 0.02: ε 0.049 against −0.021 at 300 kPa,
+        0.1; docs/contact-law.md).
     """
 
     name: str
@@ -119,6 +125,8 @@ class ContactModel:
     ip_damped: bool
     compaction_end: str
     description: str
+    strain_p_cap: float
+    strain_throttle_min: float
 
     def poisson_parameter(self, nu=GLASS.nu):
         """FrictMat ``poisson`` for this model: ν (hertz) or k_t/k_n = 2(1−ν)/(2−ν) (linear)."""
@@ -146,9 +154,11 @@ class ContactModel:
 #: the registry: MODEL= value -> model
 MODELS = {m.name: m for m in (
     ContactModel("hertz", "Ip2_FrictMat_FrictMat_MindlinPhys", "Law2_ScGeom_MindlinPhys_Mindlin",
-                 ip_damped=True, compaction_end="walls", description="Hertz–Mindlin"),
+                 ip_damped=True, compaction_end="walls", description="Hertz–Mindlin",
+                 strain_p_cap=300e3, strain_throttle_min=0.1),
     ContactModel("linear", "Ip2_FrictMat_FrictMat_FrictPhys", "Law2_ScGeom_FrictPhys_CundallStrack",
-                 ip_damped=False, compaction_end="servo", description="linear spring (Cundall–Strack)"),
+                 ip_damped=False, compaction_end="servo", description="linear spring (Cundall–Strack)",
+                 strain_p_cap=150e3, strain_throttle_min=0.02),
 )}
 NAMES = tuple(MODELS)
 DEFAULT = "hertz"

@@ -54,10 +54,11 @@ def add_arguments(ap):
                     help="strain route: friction while densifying")
     ap.add_argument("--strain-I", type=float, default=CompressConfig.strain_inertial_number,
                     help="strain route: volumetric inertial number at p_handover setting the rate")
-    ap.add_argument("--strain-p-cap-kPa", type=float, default=units.kPa(CompressConfig.strain_p_cap),
-                    help="strain route: the rate is scaled by max(floor, 1 - p/p_cap) [kPa]")
-    ap.add_argument("--strain-throttle-min", type=float, default=CompressConfig.strain_throttle_min,
-                    help="strain route: the floor of the rate's scale")
+    ap.add_argument("--strain-p-cap-kPa", type=float, default=None,
+                    help="strain route: the rate is scaled by max(floor, 1 - p/p_cap) [kPa] (default the "
+                         "model's: 300 hertz, 150 linear)")
+    ap.add_argument("--strain-throttle-min", type=float, default=None,
+                    help="strain route: the floor of the rate's scale (default the model's: 0.1 hertz, 0.02 linear)")
     ap.add_argument("--iso-steps", type=int, default=CompressConfig.iso_steps,
                     help="strain route: steps of the geometric ramp of the goals to p_handover")
     ap.add_argument("--iso-mu", type=float, default=None,
@@ -83,7 +84,7 @@ def config(a):
                           relax=a.relax, preparation=a.preparation, p_handover=units.from_kPa(a.p_handover_kPa),
                           load_steps=a.load_steps, fade_steps=a.fade_steps, wall_speed=a.wall_speed,
                           phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
-                          strain_inertial_number=a.strain_I, strain_p_cap=units.from_kPa(a.strain_p_cap_kPa),
+                          strain_inertial_number=a.strain_I, strain_p_cap=None if a.strain_p_cap_kPa is None else units.from_kPa(a.strain_p_cap_kPa),
                           strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps, iso_mu=a.iso_mu,
                           loose_phi_bulk=a.loose_phi_bulk, loose_stir_steps=a.loose_stir_steps,
                           loose_stir_speed=a.loose_stir_speed).validate()

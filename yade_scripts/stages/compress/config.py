@@ -69,8 +69,10 @@ class CompressConfig:
     strain_inertial_number : float
         Its volumetric rate ε̇_v = I_v √(p_handover/ρ)/d, shared by every r: ε̇_z = ε̇_v/(1 + 2r),
         ε̇_lateral = r ε̇_z.
-    strain_p_cap, strain_throttle_min : float
-        The rate is scaled by max(strain_throttle_min, 1 − p/strain_p_cap) [Pa, 1].
+    strain_p_cap, strain_throttle_min : float or None
+        The rate is scaled by max(strain_throttle_min, 1 − p/strain_p_cap) [Pa, 1]; None: the
+        model's (:attr:`yade_scripts.scene.models.ContactModel.strain_p_cap`, 300 kPa and 0.1
+        for Hertz, 150 kPa and 0.02 for the linear law).
     iso_steps : int
         Steps of the geometric ramp of the goals to ``p_handover`` after the densification.
     iso_mu : float or None
@@ -132,8 +134,8 @@ class CompressConfig:
     strain_ratio: float = None
     strain_mu: float = 0.0
     strain_inertial_number: float = 5e-4
-    strain_p_cap: float = 300e3
-    strain_throttle_min: float = 0.1
+    strain_p_cap: float = None
+    strain_throttle_min: float = None
     #: steps between two measurements of φ_bulk while straining (the stop test)
     strain_check_steps: int = 100
     iso_steps: int = 3000
@@ -144,8 +146,13 @@ class CompressConfig:
     loose_stir_seed: int = 1
 
     def __post_init__(self):
-        if self.relax is None and self.model in models.MODELS:
-            object.__setattr__(self, "relax", models.get(self.model).compaction_end)
+        if self.model in models.MODELS:
+            m = models.get(self.model)
+            own = {"relax": m.compaction_end, "strain_p_cap": m.strain_p_cap,
+                   "strain_throttle_min": m.strain_throttle_min}
+            for name, v in own.items():
+                if getattr(self, name) is None:
+                    object.__setattr__(self, name, v)
         for name, v in ROUTE_DEFAULTS.get(self.route, ROUTE_DEFAULTS["compaction"]).items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, self.p_handover if v is None else v)
