@@ -307,10 +307,10 @@ STATES_SEEDS  ?= 1 2 3
 STATES_N      ?= 2000
 STATES_MODELS ?= hertz
 .PHONY: states
-states: $(SETUP) ## build the missing prepared states (STATES_*), write docs/figures/states.csv (every compressed product of a named preparation under RUNS) and print it
+states: $(SETUP) ## build the missing prepared states (STATES_*), write docs/figures/states.csv (every compressed product of a named preparation under RUNS; KEEP=1 keeps its rows not at hand) and print it
 	$(PY) -m yade_scripts.orchestration.states --build --runs $(RUNS) --out docs/figures/states.csv --make "$(MAKE_COMMAND)" \
 	  $(if $(strip $(STATES_PREPARATIONS)),--preparations $(STATES_PREPARATIONS)) --seeds $(STATES_SEEDS) --N $(STATES_N) \
-	  --models $(STATES_MODELS)
+	  --models $(STATES_MODELS) $(if $(filter-out 0,$(KEEP)),--keep)
 
 triaxial-bench: | $(SETUP) ## particle-steps/s of the triaxial stage vs a bare YADE loop (recording overhead)
 	$(PY) benchmarks/bench_triaxial.py
@@ -339,7 +339,8 @@ FIG_TABLES ?= results/figures
 INCLUDE_UNTESTED ?=
 ##   KEEP     1: `make loci` and `make paper-tables` keep the rows of FIG_TABLES' committed tables
 ##            whose runs are not under RUNS: a campaign run in parts, on machines that keep no
-##            runs, grows its tables part by part (postprocess/carried.py; docs/campaigns.md)
+##            runs, grows its tables part by part (postprocess/carried.py; docs/campaigns.md);
+##            `make states` so keeps docs/figures/states.csv's rows
 ##            (default empty: the tables hold the runs under RUNS only)
 KEEP ?=
 # --keep FIG_TABLES/<table> when KEEP is on and the table is there (the first part has none)

@@ -243,6 +243,27 @@ def test_states_table_round_trip(tmp_path):
     assert "aniso-dense" in txt and "0.0350 ± 0.0050 (SE)" in txt
 
 
+def test_states_keep_carries_the_committed_rows_not_at_hand(tmp_path):
+    """``--keep``: a committed row whose state is not under RUNS stays, one at hand replaces its
+    own (matched on preparation, packing, model, N and seed), and without it the table holds
+    the runs at hand only."""
+    base = {"preparation": "aniso-dense", "packing": "aniso", "model": "linear", "N": 2000, "seed": 1,
+            "phi_box": 0.59, "phi_bulk": 0.635, "Z": 4.4, "Z_nonrattler": 4.7, "fabric_eps": -0.021,
+            "sliding_fraction": 0.007, "p_Pa": 2e5, "settle_steps": 21001, "compress_steps": 126942,
+            "compress_wall_s": 1146.0, "product": "old.h5", "command": "c"}
+    hand = {**base, "fabric_eps": 0.049, "product": "new.h5"}
+    kept = [base, {**base, "seed": 2}, {**base, "model": "hertz"}, {**base, "preparation": "handover", "packing": "iso"}]
+    got = states.carried([hand], kept)
+    assert len(got) == 4 and [r["product"] for r in got if r["seed"] == 1 and r["model"] == "linear"
+                              and r["preparation"] == "aniso-dense"] == ["new.h5"]
+    path = str(tmp_path / "states.csv")
+    states.write(kept, path)
+    assert states.main(["--preparations", "aniso-dense", "--runs", str(tmp_path / "none"), "--out", path, "--keep"]) == 0
+    assert len(states.read(path)) == 4
+    assert states.main(["--preparations", "aniso-dense", "--runs", str(tmp_path / "none"), "--out", path]) == 0
+    assert states.read(path) == []
+
+
 def test_states_refuses_an_unknown_preparation(tmp_path, capsys):
     assert states.main(["--preparations", "fast", "--runs", str(tmp_path), "--out", str(tmp_path / "s.csv")]) == 2
     assert "STATES_PREPARATIONS='fast' is unknown; allowed: handover" in capsys.readouterr().err

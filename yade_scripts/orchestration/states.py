@@ -11,7 +11,10 @@ that every name a researcher may type has its row.
 Usage::
 
     python -m yade_scripts.orchestration.states [--build] [--preparations ...] [--seeds 1 2 3]
-        [--N 2000] [--models hertz] [--runs runs] [--out docs/figures/states.csv] [--make make]
+        [--N 2000] [--models hertz] [--runs runs] [--out docs/figures/states.csv] [--make make] [--keep]
+
+``--keep`` (``make states KEEP=1``) keeps the rows of ``--out`` whose states are not under ``RUNS``,
+as ``make paper-tables KEEP=1`` keeps the loci's: the committed table travels, the runs do not.
 """
 from __future__ import annotations
 
@@ -116,8 +119,25 @@ def collect(root, names=preparations.NAMES):
                     r = row(name, run.compressed(), run.settled()) if os.path.exists(run.compressed()) else None
                     if r is not None:
                         rows.append(r)
+    return _in_order(rows, names)
+
+
+#: what names a row's state: two rows with one key are one state
+KEY = ("preparation", "packing", "model", "N", "seed")
+
+
+def carried(rows, kept):
+    """``rows`` (the products at hand) and the rows of ``kept`` (a committed table's) whose state
+    (:data:`KEY`) is not among them: a table grown over machines that keep no runs, in which a
+    state at hand replaces its committed row."""
+    here = {tuple(r[k] for k in KEY) for r in rows}
+    return _in_order(list(rows) + [r for r in kept if tuple(r[k] for k in KEY) not in here])
+
+
+def _in_order(rows, names=preparations.NAMES):
     order = {n: i for i, n in enumerate(names)}
-    return sorted(rows, key=lambda r: (order[r["preparation"]], r["model"], r["N"], r["seed"]))
+    return sorted(rows, key=lambda r: (order.get(r["preparation"], len(order)), r["model"], r["N"], r["seed"],
+                                       r["packing"]))
 
 
 def write(rows, path):
@@ -179,6 +199,8 @@ def main(argv=None):
     ap.add_argument("--runs", default=os.environ.get("RUNS") or layout.DEFAULT_ROOT)
     ap.add_argument("--out", default=TABLE)
     ap.add_argument("--make", default="make")
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the rows of --out whose states are not under --runs (the products at hand replace theirs)")
     a = ap.parse_args(argv)
     try:
         for name in a.preparations:
@@ -191,6 +213,8 @@ def main(argv=None):
         wanted = [(n, N, s, m) for m in a.models for N in a.N for n in a.preparations for s in a.seeds]
         failed = build(wanted, a.runs, a.make)
     rows = collect(a.runs)
+    if a.keep and os.path.exists(a.out):
+        rows = carried(rows, read(a.out))
     write(rows, a.out)
     print(text(rows))
     print(f"[states] {len(rows)} rows -> {a.out}")
