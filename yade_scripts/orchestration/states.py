@@ -28,6 +28,7 @@ import sys
 import numpy as np
 
 
+from postprocess.carried import carry
 from postprocess.contract import tables as TBL
 from postprocess.contract.atomic import atomic_write_text
 from postprocess.contract.h5md import Product
@@ -128,10 +129,8 @@ KEY = ("preparation", "packing", "model", "N", "seed")
 
 def carried(rows, kept):
     """``rows`` (the products at hand) and the rows of ``kept`` (a committed table's) whose state
-    (:data:`KEY`) is not among them: a table grown over machines that keep no runs, in which a
-    state at hand replaces its committed row."""
-    here = {tuple(r[k] for k in KEY) for r in rows}
-    return _in_order(list(rows) + [r for r in kept if tuple(r[k] for k in KEY) not in here])
+    (:data:`KEY`) is not among them (:func:`postprocess.carried.carry`), in the table's order."""
+    return _in_order(carry(rows, kept, key=lambda r: tuple(r[k] for k in KEY)))
 
 
 def _in_order(rows, names=preparations.NAMES):
