@@ -43,7 +43,7 @@ CORNER_ONLY = ("aniso-dense", "iso-loose")
 #: a legend entry of a fit line with its marker on it
 HM = {tuple: HandlerTuple(ndivide=1)}
 #: contact laws as a reader knows them
-CONTACT_LAWS = {"hertz": "Hertz–Mindlin", "linear": "linear spring–dashpot"}
+CONTACT_LAWS = {"hertz": "Hertz–Mindlin", "linear": "linear spring"}   # no dashpot: the damping is the integrator's
 
 
 #: the keys of a locus beyond (packing, model, N, I, compaction_end), with the value that goes unsaid

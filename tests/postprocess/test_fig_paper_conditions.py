@@ -103,9 +103,9 @@ def test_checks_set_each_dense_state_against_its_other_size_and_law():
     g = lines_by_gid(fig)
     assert {k for k in g if k.startswith("qp:")} == {
         f"qp:{s}:{v}" for s in ("aniso-dense", "iso-dense") for v in ("N = 2000", "N = 8000")} | {
-        f"qp:{s}:{v}" for s in ("aniso-dense", "iso-dense") for v in ("Hertz–Mindlin", "linear spring–dashpot")}
+        f"qp:{s}:{v}" for s in ("aniso-dense", "iso-dense") for v in ("Hertz–Mindlin", "linear spring")}
     assert len(g["qp:aniso-dense:N = 8000"][0]) == 3
-    for gid, b in (("fit:aniso-dense:N = 8000", 0.7), ("fit:iso-dense:linear spring–dashpot", 0.95),
+    for gid, b in (("fit:aniso-dense:N = 8000", 0.7), ("fit:iso-dense:linear spring", 0.95),
                    ("fit:aniso-dense:N = 2000", 0.8)):
         x, y = g[gid]
         assert np.polyfit(np.log(x), np.log(y), 1)[0] + 1 == pytest.approx(b, abs=0.03), gid
