@@ -115,8 +115,8 @@ class ContactModel:
         The strain route's densification throttle unless told, max(floor, 1 − p/cap) [Pa, 1]
         (:mod:`yade_scripts.stages.compress.strain`): the linear law's densification must end
         below the 200 kPa hand-over, so that the isotropization loads the walls instead of
-        unloading them and the fabric survives (150 kPa, 0.02: ε 0.049 against −0.021 at 300 kPa,
-        0.1; docs/contact-law.md).
+        unloading them and the fabric survives (150 kPa, 0.02: ε 0.043 ± 0.006 on seeds 1–3;
+        300 kPa, 0.1: −0.021 on seed 1; docs/contact-law.md).
     """
 
     name: str
