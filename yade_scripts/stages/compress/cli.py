@@ -75,16 +75,21 @@ def add_arguments(ap):
     ap.add_argument("--progress-seconds", type=float, default=10.0)
 
 
+def _pa(kpa):
+    """An optional pressure option [kPa] in Pa (None: unset, the config's default)."""
+    return None if kpa is None else units.from_kPa(kpa)
+
+
 def config(a):
     """The validated :class:`CompressConfig` of the parsed arguments ``a`` (kPa → Pa)."""
     return CompressConfig(a.settled, a.out, a.model, phi_target=a.phi_target, mu_compaction=a.mu_compaction,
                           inertial_number=a.inertial_number,
-                          p_cap=None if a.p_cap_kPa is None else units.from_kPa(a.p_cap_kPa),
+                          p_cap=_pa(a.p_cap_kPa),
                           dt_safety=a.dt_safety, damping=a.damping, creep_strain=a.creep_strain,
                           relax=a.relax, preparation=a.preparation, p_handover=units.from_kPa(a.p_handover_kPa),
                           load_steps=a.load_steps, fade_steps=a.fade_steps, wall_speed=a.wall_speed,
                           phi_bulk_target=a.phi_bulk_target, strain_ratio=a.strain_ratio, strain_mu=a.strain_mu,
-                          strain_inertial_number=a.strain_I, strain_p_cap=None if a.strain_p_cap_kPa is None else units.from_kPa(a.strain_p_cap_kPa),
+                          strain_inertial_number=a.strain_I, strain_p_cap=_pa(a.strain_p_cap_kPa),
                           strain_throttle_min=a.strain_throttle_min, iso_steps=a.iso_steps, iso_mu=a.iso_mu,
                           loose_phi_bulk=a.loose_phi_bulk, loose_stir_steps=a.loose_stir_steps,
                           loose_stir_speed=a.loose_stir_speed).validate()

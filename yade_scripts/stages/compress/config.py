@@ -146,18 +146,17 @@ class CompressConfig:
     loose_stir_seed: int = 1
 
     def __post_init__(self):
+        # every knob left unset takes the model's value, then the route's (disjoint names)
+        unset = {name: self.p_handover if v is None else v
+                 for name, v in ROUTE_DEFAULTS.get(self.route, ROUTE_DEFAULTS["compaction"]).items()}
         if self.model in models.MODELS:
             m = models.get(self.model)
-            own = {"relax": m.compaction_end, "strain_p_cap": m.strain_p_cap,
-                   "strain_throttle_min": m.strain_throttle_min}
-            for name, v in own.items():
-                if getattr(self, name) is None:
-                    object.__setattr__(self, name, v)
-        for name, v in ROUTE_DEFAULTS.get(self.route, ROUTE_DEFAULTS["compaction"]).items():
+            unset.update(relax=m.compaction_end, strain_p_cap=m.strain_p_cap, strain_throttle_min=m.strain_throttle_min)
+        if self.route == "strain":
+            unset.update(strain_ratio=preparations.get(self.preparation).lateral_ratio)
+        for name, v in unset.items():
             if getattr(self, name) is None:
-                object.__setattr__(self, name, self.p_handover if v is None else v)
-        if self.strain_ratio is None and self.route == "strain":
-            object.__setattr__(self, "strain_ratio", preparations.get(self.preparation).lateral_ratio)
+                object.__setattr__(self, name, v)
 
     @property
     def route(self):
