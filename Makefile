@@ -91,9 +91,24 @@ $(call choice,BOUNDARY,walls periodic)
 VTK     ?=
 TABLE   ?= yade_scripts/tables/fig8.table
 ##   PAPER_TABLE  the campaign `make paper` runs: paper.table (the paper's conditions: four corner
-##            states, linear law, fabric series, N = 8000; 30 core-hours, docs/campaigns.md) or
-##            campaign.table (the step-confined strength campaign)        (default paper.table)
+##            states, linear law, fabric series, N = 8000; its cost: `make slurm DRY_RUN=1
+##            TABLE=...`, docs/campaigns.md) or campaign.table (the step-confined strength
+##            campaign)                                                   (default paper.table)
 PAPER_TABLE ?= yade_scripts/tables/paper.table
+##   BLOCK    a committed folder of paper.table's tables, docs/figures/<BLOCK>, and the lines of
+##            paper.table it is made from (PAPER_LINES_<BLOCK>): paper (the four corners, block 1),
+##            law (blocks 1-2), series (block 3 and the aniso-dense rows of block 1 at its
+##            pressures), size (block 4 and block 1's dense pair at 100, 800, 5000 kPa, seeds 1-2);
+##            `make paper-tables BLOCK=law`                               (default empty)
+PAPER_BLOCKS := paper law series size
+PAPER_LINES_paper  := 15-126
+PAPER_LINES_law    := 15-168
+PAPER_LINES_series := 22,24,26,28,50,52,54,56,78,80,82,84,169-204
+PAPER_LINES_size   := 22,25,28,36,39,42,50,53,56,64,67,70,205-216
+BLOCK   ?=
+ifneq ($(BLOCK),)
+$(call choice,BLOCK,$(PAPER_BLOCKS))
+endif
 
 # Every product path comes from yade_scripts/core/layout.py (canonical parameter values, a user's
 # packing keyed by its content); RUNS is the output root.
@@ -324,7 +339,8 @@ threads-bench: | $(SETUP) ## ms per DEM step against N (2000, 4000, 8000) with 1
 # --- end triaxial ---
 
 # --- loci and figures ---
-##   LINES    file lines of TABLE for `make batch`, yade-batch syntax 3,5-7   (default all)
+##   LINES    file lines of TABLE for `make batch`, yade-batch syntax 3,5-7; for `make
+##            paper-tables`, the lines of PAPER_TABLE whose runs make the tables (default all)
 LINES   ?=
 LOCI    := results/loci.h5
 FIGDIR  := figures
@@ -361,13 +377,17 @@ loci: $(SETUP) ## yield-locus tables results/loci.{h5,_*.csv} from runs/**/triax
 	@# the state each consolidation left at P: the sliding fraction the EMT's premise is checked on
 	$(PY) -m postprocess.consolidation --runs $(RUNS) --csv $(FIG_TABLES)/consolidation.csv $(call keep_arg,consolidation.csv) > /dev/null
 
-# the paper campaign's committed tables (docs/figures/paper), rewritten only when asked for by name
-##   PAPER_TABLES  folder of committed tables `make paper-tables` refreshes: docs/figures/paper (the
-##            whole campaign) or docs/figures/series (the fabric series block, docs/loci.md)
-##            (default docs/figures/paper)
-PAPER_TABLES ?= docs/figures/paper
+# the paper campaign's committed tables (docs/figures/<BLOCK>), rewritten only when asked for by name
+##   PAPER_TABLES  folder of committed tables `make paper-tables` refreshes   (default
+##            docs/figures/<BLOCK>, docs/figures/paper without BLOCK)
+PAPER_TABLES ?= docs/figures/$(or $(BLOCK),paper)
+# with BLOCK (or LINES), the tables read a view of those lines' runs only (yade_scripts/orchestration/view.py)
+PAPER_LINES = $(if $(BLOCK),$(PAPER_LINES_$(BLOCK)),$(LINES))
+VIEW        = results/views/$(notdir $(PAPER_TABLES))
 paper-tables: FIG_TABLES = $(PAPER_TABLES)
-paper-tables: loci ## make loci into PAPER_TABLES (default docs/figures/paper): refresh a campaign's committed tables from the runs under RUNS
+paper-tables: $(SETUP) ## make loci into PAPER_TABLES: refresh a campaign's committed tables from the runs under RUNS (BLOCK=law: docs/figures/law from its lines' runs only)
+	$(if $(PAPER_LINES),$(PY) -m yade_scripts.orchestration.view $(PAPER_TABLE) --lines $(PAPER_LINES) --runs $(RUNS) --out $(VIEW))
+	@$(MAKE) --no-print-directory loci FIG_TABLES=$(FIG_TABLES) RUNS=$(if $(PAPER_LINES),$(VIEW),$(RUNS))
 	@# the elastic-limit loci at W* = 3e-5, 1e-4, 3e-4: the measure's own systematic (a few minutes)
 	$(PY) -m postprocess.elastic_level $(FIG_TABLES)/loci_runs.csv --out $(FIG_TABLES)/elastic_level.csv \
 	  --runs-out $(FIG_TABLES)/elastic_level_runs.csv $(call keep_arg,elastic_level_runs.csv)
@@ -395,9 +415,19 @@ $(FIG_TABLES)/fig_sliding.pdf: $(FIG_TABLES)/fig_sliding.csv postprocess/figures
 $(FIG_TABLES)/partition.csv $(FIG_TABLES)/dem_vs_emt.csv $(LOCI_CSVS):
 	@echo "$@ is missing: make loci writes the figures' tables from the runs under RUNS=$(RUNS)" >&2; exit 1
 
-paper: $(SETUP) ## run what is missing of the Fig. 8 campaign (PAPER_TABLE), then the tables (make loci) and the figures
+# make paper's last step: paper.table's committed folders made again, from this campaign's runs
+PAPER_BLOCK_TABLES = $(if $(filter yade_scripts/tables/paper.table,$(PAPER_TABLE)),$(foreach b,$(PAPER_BLOCKS),\
+  $(MAKE) paper-tables BLOCK=$(b) PAPER_TABLES=results/figures/$(b) && $(MAKE) figures FIG_TABLES=results/figures/$(b) &&)) true
+paper: $(SETUP) ## run what is missing of the Fig. 8 campaign (PAPER_TABLE), then the tables and figures (make loci, make figures; paper.table's blocks into results/figures/<BLOCK>)
 	@# figures from whatever finished even if a job failed; the batch's failure is still the exit status
-	@$(MAKE) batch TABLE=$(PAPER_TABLE); status=$$?; $(MAKE) loci && $(MAKE) figures; exit $$status
+	@$(MAKE) batch TABLE=$(PAPER_TABLE); status=$$?; \
+	  $(MAKE) loci && $(MAKE) figures && $(PAPER_BLOCK_TABLES) || status=1; exit $$status
+
+.PHONY: paper-check
+paper-check: | $(SETUP) ## does make paper repeat the committed tables? docs/figures/<BLOCK>/loci_runs.csv against results/figures/<BLOCK>/, run by run (exit 1 if a run moved or is missing)
+	@status=0; for b in $(or $(BLOCK),$(PAPER_BLOCKS)); do \
+	  $(PY) -m postprocess.reproduce docs/figures/$$b/loci_runs.csv results/figures/$$b/loci_runs.csv || status=1; \
+	done; exit $$status
 
 batch: $(SETUP) ## run TABLE through make, JOBS builds at a time (each prepared state once; finished lines skipped); LINES=3,5-7
 	$(PY) -m yade_scripts.orchestration.runner table $(TABLE) --jobs "$(JOBS)" --make "$(MAKE_COMMAND)" $(if $(LINES),--lines $(LINES)) \
