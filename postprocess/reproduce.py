@@ -1,13 +1,15 @@
 """Does a rebuilt runs table repeat the committed one? Run by run.
 
-    python -m postprocess.reproduce COMMITTED REBUILT [--rtol 0]
+    python -m postprocess.reproduce COMMITTED REBUILT [--rtol 1e-9]
 
     make paper-check    # docs/figures/<BLOCK>/loci_runs.csv against results/figures/<BLOCK>/ (make paper)
 
 Both are loci runs tables (``loci_runs.csv``, :data:`postprocess.contract.tables.LOCI_RUNS`). A
 run is known by its key, sweep point and seed (:func:`postprocess.loci.run_key`), not by its
 file. Every column of a run in both tables but its ``path`` is compared: numbers to the relative
-tolerance ``rtol`` (0: the same float; NaN equals NaN), words exactly. Prints how many committed
+tolerance ``rtol`` (NaN equals NaN), words exactly. The default, :data:`RTOL`, passes the rounding
+of one run's analysis on another machine (numpy's vector loops: 1e-15) and no change of the run
+itself (a trajectory that moved moves its numbers by 1e-6 and more). Prints how many committed
 runs the rebuild repeats, each run it does not with the columns that moved, and the runs that
 only one table has. The exit status is 0 only if every committed run is rebuilt and repeats.
 """
@@ -21,9 +23,11 @@ from postprocess.loci import read_runs_table, run_key
 
 #: columns that name where a run was, not what it measured
 WHERE = ("path",)
+#: the default relative tolerance of a number (the module docstring)
+RTOL = 1e-9
 
 
-def moved(a, b, rtol=0.0):
+def moved(a, b, rtol=RTOL):
     """``{column: (committed, rebuilt)}`` of the columns in which rows ``a`` and ``b`` differ."""
     out = {}
     for k, x in a.items():
@@ -39,7 +43,7 @@ def moved(a, b, rtol=0.0):
     return out
 
 
-def compare(committed, rebuilt, rtol=0.0):
+def compare(committed, rebuilt, rtol=RTOL):
     """Compare two runs tables' rows (lists of dicts) by run key.
 
     Returns
@@ -81,7 +85,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m postprocess.reproduce", description=__doc__.splitlines()[0])
     ap.add_argument("committed", help="the committed runs table (loci_runs.csv)")
     ap.add_argument("rebuilt", help="the runs table rebuilt from the runs (loci_runs.csv)")
-    ap.add_argument("--rtol", type=float, default=0.0, help="relative tolerance of a number (default 0: the same float)")
+    ap.add_argument("--rtol", type=float, default=RTOL, help=f"relative tolerance of a number (default {RTOL:g}; 0: the same float)")
     a = ap.parse_args(argv)
     if not a.rtol >= 0.0:
         ap.error(f"--rtol {a.rtol}: must be >= 0")

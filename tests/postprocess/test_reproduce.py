@@ -34,14 +34,17 @@ def test_the_same_runs_elsewhere_repeat(tmp_path, capsys):
 
 def test_a_moved_lost_or_new_run_is_named(tmp_path, capsys):
     rows = _committed(tmp_path)
-    moved = dict(rows[1], q_Pa=rows[1]["q_Pa"] * (1 + 1e-12))
+    moved = dict(rows[1], q_Pa=rows[1]["q_Pa"] * (1 + 1e-6))
     extra = dict(rows[0], seed=9)
     res = reproduce.compare(rows, [rows[0], moved] + rows[3:] + [extra])
     key = loci.run_key
     assert res["moved"] == {key(rows[1]): {"q_Pa": (rows[1]["q_Pa"], moved["q_Pa"])}}
     assert res["lost"] == [key(rows[2])] and res["new"] == [key(extra)]
     assert len(res["same"]) == 4
-    assert reproduce.compare(rows, [rows[0], moved] + rows[2:], rtol=1e-9)["moved"] == {}   # within rtol
+    assert reproduce.compare(rows, [rows[0], moved] + rows[2:], rtol=1e-5)["moved"] == {}   # within rtol
+    rounded = dict(rows[1], q_Pa=rows[1]["q_Pa"] * (1 + 1e-15))     # another machine's rounding
+    assert reproduce.compare(rows, [rows[0], rounded] + rows[2:])["moved"] == {}
+    assert key(rows[1]) in reproduce.compare(rows, [rows[0], rounded] + rows[2:], rtol=0.0)["moved"]
     a, b = _write(rows, tmp_path / "a.csv"), _write([rows[0], moved] + rows[3:] + [extra], tmp_path / "b.csv")
     assert reproduce.main([a, b]) == 1
     out = capsys.readouterr().out
