@@ -25,6 +25,8 @@ from postprocess.loci import read_runs_table, run_key
 WHERE = ("path",)
 #: the default relative tolerance of a number (the module docstring)
 RTOL = 1e-9
+#: how many of the runs only the rebuild has are named
+SHOWN = 3
 
 
 def moved(a, b, rtol=RTOL):
@@ -77,7 +79,10 @@ def report(res, rows):
         cols = ", ".join(f"{c} {x!r} -> {y!r}" for c, (x, y) in list(d.items())[:3])
         lines.append(f"  moved: {_name(k, rows[k])}: {len(d)} column(s): {cols}")
     lines += [f"  not rebuilt: {_name(k, rows[k])}" for k in res["lost"]]
-    lines += [f"  only rebuilt: {_name(k, rows[k])}" for k in res["new"]]
+    if res["new"]:      # not a failure: the committed table may hold a part of the campaign
+        shown = ", ".join(_name(k, rows[k]) for k in res["new"][:SHOWN])
+        more = f" and {len(res['new']) - SHOWN} more" if len(res["new"]) > SHOWN else ""
+        lines.append(f"  {len(res['new'])} run(s) only rebuilt: {shown}{more}")
     return "\n".join(lines)
 
 

@@ -52,7 +52,7 @@ def test_a_moved_lost_or_new_run_is_named(tmp_path, capsys):
     r = rows[1]
     assert (f"moved: iso {r['compaction_end']} {r['model']} N={r['N']} P={r['P_Pa'] / 1e3:g} kPa seed {r['seed']}: "
             f"1 column(s): q_Pa") in out
-    assert "not rebuilt: " in out and "only rebuilt: " in out and "seed 9" in out
+    assert "not rebuilt: " in out and "1 run(s) only rebuilt: " in out and "seed 9" in out
 
 
 def test_an_unreadable_table_or_a_bad_tolerance_is_refused(tmp_path, capsys):
