@@ -3,6 +3,7 @@ by key, every column but the path; a run that moved or was not rebuilt fails the
 import shutil
 
 import numpy as np
+import pytest
 
 from postprocess import loci, loci_io, reproduce
 from postprocess.contract import tables as TBL
@@ -61,8 +62,7 @@ def test_an_unreadable_table_or_a_bad_tolerance_is_refused(tmp_path, capsys):
     assert reproduce.main([a, str(tmp_path / "missing.csv")]) == 2
     assert "missing.csv" in capsys.readouterr().err
     shutil.copy(a, tmp_path / "c.csv")
-    try:
+    with pytest.raises(SystemExit) as e:
         reproduce.main([a, str(tmp_path / "c.csv"), "--rtol", "-1"])
-    except SystemExit as e:
-        assert e.code == 2
+    assert e.value.code == 2
     assert "--rtol -1.0: must be >= 0" in capsys.readouterr().err

@@ -71,7 +71,7 @@ def build(table, lines, runs, out, log=print):
         if not line.node.done():
             missing.append(ln)
             continue
-        for product in chain_products(camp, ln):
+        for product in filter(os.path.exists, chain_products(camp, ln)):   # an upstream file removed since
             _link(product, os.path.join(part, os.path.relpath(product, runs)))
         linked.append(ln)
     with open(os.path.join(_mkdir(part), MARK), "w") as fh:
