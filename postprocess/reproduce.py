@@ -52,11 +52,13 @@ def compare(committed, rebuilt, rtol=RTOL):
     -------
     dict
         ``same``: keys of the runs that repeat; ``moved``: ``{key: moved columns}``;
-        ``lost``: keys of committed runs the rebuild lacks; ``new``: keys only the rebuild has.
+        ``lost``: keys of committed runs the rebuild lacks; ``new``: keys only the rebuild has;
+        ``rows``: every key's row (the committed one where both tables have it).
     """
     old = {run_key(r): r for r in committed}
     new = {run_key(r): r for r in rebuilt}
-    out = {"same": [], "moved": {}, "lost": [k for k in old if k not in new], "new": [k for k in new if k not in old]}
+    out = {"same": [], "moved": {}, "lost": [k for k in old if k not in new], "new": [k for k in new if k not in old],
+           "rows": {**new, **old}}
     for k, r in old.items():
         if k in new:
             d = moved(r, new[k], rtol)
@@ -71,8 +73,9 @@ def _name(key, row):
     return f"{row['packing']} {row['compaction_end']} {row['model']} N={row['N']} P={row['P_Pa'] / 1e3:g} kPa seed {row['seed']}"
 
 
-def report(res, rows):
-    """The comparison ``res`` in words, one line per run that does not repeat (``rows``: key → row)."""
+def report(res):
+    """The comparison ``res`` (:func:`compare`) in words, one line per run that does not repeat."""
+    rows = res["rows"]
     n = len(res["same"]) + len(res["moved"]) + len(res["lost"])
     lines = [f"{len(res['same'])} of {n} committed runs repeat"]
     for k, d in res["moved"].items():
@@ -100,8 +103,7 @@ def main(argv=None):
         print(f"reproduce: {e}", file=sys.stderr)
         return 2
     res = compare(old, new, a.rtol)
-    rows = {**{run_key(r): r for r in new}, **{run_key(r): r for r in old}}
-    print(f"{a.rebuilt} against {a.committed}: " + report(res, rows))
+    print(f"{a.rebuilt} against {a.committed}: " + report(res))
     return 0 if not (res["moved"] or res["lost"]) else 1
 
 
